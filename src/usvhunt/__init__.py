@@ -1,0 +1,53 @@
+"""usvhunt: cooperative hunting of a moving invader by underactuated surface vehicles.
+
+The public surface, in the order a newcomer meets it::
+
+    import usvhunt
+    scenario = usvhunt.get_scenario("paper-constant").with_gains("tuned")
+    result = usvhunt.simulate(scenario)
+    result.metrics()["settling_time_s"]
+"""
+
+from .autopilot import GAIN_PRESETS, AutopilotOptions, Gains, PIDGains
+from .disturbance import Disturbance
+from .errors import ConfigError, SimulationDiverged, UsvhuntError
+from .invader import ConstantVelocity, FunctionVelocity, Invader, SinusoidalVelocity
+from .scenario import (
+    BUILTINS,
+    Hunter,
+    Scenario,
+    Settling,
+    get_scenario,
+    load_scenario,
+    scenario_to_toml,
+)
+from .simulation import SimulationResult, simulate
+from .vessel import VesselParams
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BUILTINS",
+    "GAIN_PRESETS",
+    "AutopilotOptions",
+    "ConfigError",
+    "ConstantVelocity",
+    "Disturbance",
+    "FunctionVelocity",
+    "Gains",
+    "Hunter",
+    "Invader",
+    "PIDGains",
+    "Scenario",
+    "Settling",
+    "SimulationDiverged",
+    "SimulationResult",
+    "SinusoidalVelocity",
+    "UsvhuntError",
+    "VesselParams",
+    "__version__",
+    "get_scenario",
+    "load_scenario",
+    "scenario_to_toml",
+    "simulate",
+]

@@ -1,0 +1,190 @@
+"""The inner loop: PID control of surge speed and heading, paper eqs. (22)–(23).
+
+The hunting law gives a desired earth-frame velocity V_id. The vessel cannot command sway,
+so the autopilot tracks a surge reference and the desired heading ψ_id = atan2(V_idy, V_idx):
+
+    τ1 = k_pu e_u + k_iu ∫e_u + k_du ė_u,      e_u = u_ref − u
+    τ3 = k_pψ e_ψ + k_iψ ∫e_ψ + k_dψ (ψ̇_id − r)  or  k_dψ (−r)  (derivative on measurement)
+    e_ψ = wrap(ψ_id − ψ)
+
+with the errors taken as *desired − actual*: the printed e = actual − desired with positive
+gains is positive feedback (ERRATA 7). The surge reference is either u_id = V_id · (cos ψ, sin ψ)
+(the paper) or |V_id| (ERRATA 9); the two agree once the heading has aligned.
+
+The derivative of a reference is computed exactly from the law (no numerical
+differentiation). A surge derivative term k_du ė_u involves u̇, which depends on τ1 itself
+through eq. (2); the algebraic loop is solved in closed form. Both presets have k_du = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from pydantic import ConfigDict
+
+from ._jit import part
+from .errors import ConfigError, check_nonnegative, check_positive
+from .geometry import wrap_angle
+from .vessel import VesselParams
+
+SurgeReference = Literal["u_id", "speed"]
+Derivative = Literal["measurement", "error"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PIDGains:
+    """Proportional, integral and derivative gains of one loop (all ≥ 0)."""
+
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    kp: float
+    ki: float = 0.0
+    kd: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "ki", "kd"):
+            check_nonnegative(name, getattr(self, name))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Gains:
+    """All gains of the closed loop: the hunting gain k [1/s] and the two PID loops.
+
+    Surge gains map m/s to N; heading gains map rad to N·m.
+    """
+
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    k: float = 0.1
+    surge: PIDGains = field(default_factory=lambda: PIDGains(kp=12.0, ki=0.7, kd=0.0))
+    heading: PIDGains = field(default_factory=lambda: PIDGains(kp=0.1, ki=0.0, kd=5.0))
+
+    def __post_init__(self) -> None:
+        check_positive("k", self.k)
+
+    def as_array(self) -> np.ndarray:
+        """``[k_pu, k_iu, k_du, k_pψ, k_iψ, k_dψ]`` as the kernels take it."""
+        s, h = self.surge, self.heading
+        return np.array([s.kp, s.ki, s.kd, h.kp, h.ki, h.kd], dtype=np.float64)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AutopilotOptions:
+    """Build-time choices of the PID autopilot (each selects compiled code, not a flag).
+
+    ``surge_reference``: ``"u_id"`` (paper: projection of V_id on the heading) or ``"speed"``
+    (|V_id|). ``derivative``: ``"measurement"`` (−k_d r, no kick when ψ_id jumps) or
+    ``"error"`` (k_d d/dt(desired − actual)).
+    """
+
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    surge_reference: SurgeReference = "u_id"
+    derivative: Derivative = "measurement"
+
+
+def heading_gains_by_pole_placement(
+    vessel: VesselParams = VesselParams(), *, omega: float, zeta: float, ratio: float
+) -> PIDGains:
+    """PID heading gains placing the closed-loop poles of the linearised yaw model.
+
+    The yaw model m33 ψ̈ + d33 ψ̇ = τ3 under τ3 = k_p e + k_i ∫e − k_d r has characteristic
+    polynomial m33 s³ + (d33 + k_d) s² + k_p s + k_i. Matching it to
+    m33 (s + ratio·ω)(s² + 2ζω s + ω²) gives
+
+        k_d = m33 ω (2ζ + ratio) − d33,  k_p = m33 ω² (1 + 2ζ·ratio),  k_i = m33 ratio ω³.
+
+    ``omega`` [rad/s] sets the bandwidth, ``zeta`` the damping of the dominant pair, and
+    ``ratio`` puts the integral pole at ratio·ω.
+    """
+    check_positive("omega", omega)
+    check_positive("zeta", zeta)
+    check_positive("ratio", ratio)
+    m33, d33 = vessel.m33, vessel.d33
+    kd = m33 * omega * (2.0 * zeta + ratio) - d33
+    if kd < 0:
+        raise ConfigError(
+            f"omega={omega!r} is too slow for this hull: k_d would be {kd:.4g} < 0 "
+            f"(the open-loop yaw pole d33/m33 = {d33 / m33:.4g} rad/s is already faster)"
+        )
+    kp = m33 * omega**2 * (1.0 + 2.0 * zeta * ratio)
+    ki = m33 * ratio * omega**3
+    return PIDGains(kp=kp, ki=ki, kd=kd)
+
+
+#: Heading-loop design of the ``tuned`` preset. The outer (kinematic) loop has bandwidth
+#: k = 0.1 rad/s; a heading loop about 15× faster (ω = 1.5 rad/s) keeps the two time scales
+#: apart, ζ = 0.9 avoids heading overshoot (which would swing the sway velocity), and the
+#: integral pole at 0.5ω removes the steady heading offset caused by the Munk moment
+#: (m22 − m11) u v without slowing the response. See docs/gains.md for the measurements.
+TUNED_HEADING_DESIGN = {"omega": 1.5, "zeta": 0.9, "ratio": 0.5}
+
+GAIN_PRESETS: dict[str, Gains] = {
+    "paper": Gains(
+        k=0.1,
+        surge=PIDGains(kp=12.0, ki=0.7, kd=0.0),
+        heading=PIDGains(kp=0.1, ki=0.0, kd=5.0),
+    ),
+    "tuned": Gains(
+        k=0.1,
+        surge=PIDGains(kp=12.0, ki=0.7, kd=0.0),
+        heading=heading_gains_by_pole_placement(**TUNED_HEADING_DESIGN),
+    ),
+}
+
+
+def gains_preset(name: str) -> Gains:
+    """The named gain preset (``"paper"`` or ``"tuned"``)."""
+    try:
+        return GAIN_PRESETS[name]
+    except KeyError:
+        raise ConfigError(
+            f"gains: unknown preset {name!r}; choose one of {sorted(GAIN_PRESETS)}"
+        ) from None
+
+
+def make_pid_autopilot(options: AutopilotOptions):
+    """Compile the PID autopilot for the given build-time options.
+
+    The returned part has the signature
+    ``pid(h, vdx, vdy, adx, ady, gains, vessel) -> (τ1, τ3, e_u, e_ψ, u_id, v_id, ψ_id)``
+    with ``h`` one hunter's state ``[x, y, ψ, u, v, r, z_u, z_ψ]`` (z the integrator
+    states), (vdx, vdy) the desired earth velocity and (adx, ady) its time derivative,
+    ``gains`` :meth:`Gains.as_array` and ``vessel`` :meth:`VesselParams.as_array`.
+    """
+    use_speed = options.surge_reference == "speed"
+    on_error = options.derivative == "error"
+
+    def pid(h, vdx, vdy, adx, ady, gains, vessel):
+        psi, u, v, r, z_u, z_psi = h[2], h[3], h[4], h[5], h[6], h[7]
+        c = math.cos(psi)
+        s = math.sin(psi)
+        u_d = vdx * c + vdy * s
+        v_d = -vdx * s + vdy * c
+        speed2 = vdx * vdx + vdy * vdy
+        psi_d = math.atan2(vdy, vdx)
+        if use_speed:  # build-time constant: compiled away
+            u_ref = math.sqrt(speed2)
+            du_ref = (vdx * adx + vdy * ady) / u_ref if u_ref > 0.0 else 0.0
+        else:
+            u_ref = u_d
+            # d/dt (V·h) = V̇·h + V·ḣ with ḣ = r (−sin ψ, cos ψ)
+            du_ref = adx * c + ady * s + r * v_d
+        dpsi_d = (vdx * ady - vdy * adx) / speed2 if speed2 > 0.0 else 0.0
+        e_u = u_ref - u
+        e_psi = wrap_angle(psi_d - psi)
+        m11, m22, d11 = vessel[0], vessel[1], vessel[3]
+        kpu, kiu, kdu, kpp, kip, kdp = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
+        # u̇ = (τ1 + m22 v r − d11 u)/m11, so τ1 = P + k_du (u̇_ref − u̇) solves in closed form.
+        free = (m22 * v * r - d11 * u) / m11
+        ref = du_ref if on_error else 0.0
+        tau1 = (kpu * e_u + kiu * z_u + kdu * (ref - free)) / (1.0 + kdu / m11)
+        ref_psi = dpsi_d if on_error else 0.0
+        tau3 = kpp * e_psi + kip * z_psi + kdp * (ref_psi - r)
+        return tau1, tau3, e_u, e_psi, u_d, v_d, psi_d
+
+    pid.__qualname__ = f"pid_{options.surge_reference}_{options.derivative}"
+    return part(pid)

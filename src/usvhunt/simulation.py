@@ -1,0 +1,337 @@
+"""Running scenarios: arrays in, compiled RK4, a frozen result out.
+
+:func:`simulate` runs one :class:`~usvhunt.scenario.Scenario` and returns a
+:class:`SimulationResult`. :func:`run_batch` runs many scenarios that share one kernel
+configuration, hunter count and time grid, serially or with threads, and is what the
+sweeps build on. Both raise :class:`~usvhunt.errors.SimulationDiverged` (or report it per
+run) naming the time and the vehicle when a run blows up.
+
+Why dt = 0.01 s by default: with the paper's heading gains the yaw loop has a fast pole
+near −117 1/s (ERRATA 10); fixed-step RK4 is stable for λ·dt > −2.79, so dt must stay
+below about 0.024 s. dt = 0.01 s leaves a margin and puts the integration error far below
+the plotted scales (tests compare with scipy's solve_ivp at tight tolerance).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numba
+import numpy as np
+
+from . import engine
+from .engine import INVADER_RECORD, SIGNALS, STATE, STATUS, KernelConfig, build_kernel
+from .errors import ConfigError, SimulationDiverged
+from .output import atomic_path
+from .scenario import Scenario, scenario_to_toml
+
+_UNITS = {
+    "x": "m", "y": "m", "psi": "rad", "u": "m/s", "v": "m/s", "r": "rad/s",
+    "z_u": "m", "z_psi": "rad s", "e_l": "m", "e_alpha": "rad", "u_d": "m/s",
+    "v_d": "m/s", "psi_d": "rad", "tau1": "N", "tau3": "N m",
+    "vx": "m/s", "vy": "m/s", "ax": "m/s^2", "ay": "m/s^2",
+}  # fmt: skip
+_LONG_NAMES = {
+    "x": "east position", "y": "north position", "psi": "heading", "u": "surge velocity",
+    "v": "sway velocity", "r": "yaw rate", "z_u": "surge-error integral",
+    "z_psi": "heading-error integral", "e_l": "distance error l - l_d",
+    "e_alpha": "bearing error wrap(alpha - alpha_d)", "u_d": "desired surge velocity",
+    "v_d": "desired sway velocity", "psi_d": "desired heading", "tau1": "surge force",
+    "tau3": "yaw moment",
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class BatchArrays:
+    """Inputs of the compiled kernel for B scenarios (shapes in :mod:`usvhunt.engine`)."""
+
+    hunters: np.ndarray
+    invader: np.ndarray
+    vessel: np.ndarray
+    slots: np.ndarray
+    law: np.ndarray
+    gains: np.ndarray
+    invader_par: np.ndarray
+    disturbance: np.ndarray
+    inputs: np.ndarray
+
+    @property
+    def batch(self) -> int:
+        """Number of scenarios B."""
+        return self.hunters.shape[0]
+
+    def copy(self) -> BatchArrays:
+        """A deep copy (the kernel integrates ``hunters`` and ``invader`` in place)."""
+        return BatchArrays(**{k: v.copy() for k, v in self.__dict__.items()})
+
+
+def scenario_arrays(
+    scenario: Scenario, *, disturbance_rng: np.random.Generator | None = None
+) -> BatchArrays:
+    """The kernel inputs of one scenario, with a leading batch axis of 1.
+
+    The disturbance is drawn from ``disturbance_rng``, by default from the scenario's seed.
+    """
+    n = scenario.n_hunters
+    dist = (
+        scenario.disturbance.sample(n, disturbance_rng)
+        if scenario.disturbance.active
+        else np.zeros((n, 4, 0, 3))
+    )
+    slots = np.stack([[h.l_d for h in scenario.hunters], scenario.slot_angles()], axis=-1)
+    return BatchArrays(
+        hunters=np.stack([h.initial_state() for h in scenario.hunters])[None],
+        invader=scenario.invader.initial_state()[None],
+        vessel=scenario.vessel.as_array()[None],
+        slots=slots[None],
+        law=np.array([[scenario.gains.k, scenario.ring_rate]]),
+        gains=scenario.gains.as_array()[None],
+        invader_par=scenario.invader.params(scenario.dt, scenario.n_steps)[None],
+        disturbance=dist[None],
+        inputs=np.zeros((1, n, engine.N_INPUTS)),
+    )
+
+
+def stack_arrays(parts: Sequence[BatchArrays]) -> BatchArrays:
+    """Concatenate batches along the batch axis, zero-padding ragged parameter rows."""
+    if not parts:
+        raise ConfigError("batch: no scenarios to run")
+    out = {}
+    for name in BatchArrays.__dataclass_fields__:
+        arrays = [getattr(p, name) for p in parts]
+        shape = np.max([a.shape[1:] for a in arrays], axis=0)
+        padded = []
+        for a in arrays:
+            pad = [(0, 0)] + [(0, int(s - d)) for s, d in zip(shape, a.shape[1:], strict=True)]
+            padded.append(np.pad(a, pad))
+        out[name] = np.ascontiguousarray(np.concatenate(padded))
+    return BatchArrays(**out)
+
+
+@dataclass(frozen=True)
+class BatchOutput:
+    """What :func:`run_batch` returns: final arrays, records and per-run bookkeeping.
+
+    ``time`` (R,), ``hunters`` (R, B, N, 8), ``invader`` (R, B, 5), ``signals``
+    (R, B, N, 7); ``final`` the integrated :class:`BatchArrays`; ``stats`` (B, 3) and
+    ``status`` (B, 4) as described in :mod:`usvhunt.engine`.
+    """
+
+    time: np.ndarray
+    hunters: np.ndarray
+    invader: np.ndarray
+    signals: np.ndarray
+    final: BatchArrays
+    stats: np.ndarray
+    status: np.ndarray
+    dt: float
+    n_steps: int
+
+
+def record_times(dt: float, n_steps: int, record_every: int) -> np.ndarray:
+    """Times of the recorded samples: every ``record_every``-th step and the last one."""
+    steps = np.arange(0, n_steps + 1, record_every)
+    if steps[-1] != n_steps:
+        steps = np.append(steps, n_steps)
+    return steps * dt
+
+
+def run_batch(
+    config: KernelConfig,
+    arrays: BatchArrays,
+    *,
+    dt: float,
+    n_steps: int,
+    record_every: int | None = 1,
+    tol: tuple[float, float] = (0.1, 0.05),
+    parallel: bool = False,
+    threads: int | None = None,
+) -> BatchOutput:
+    """Integrate B scenarios with the kernel for ``config``.
+
+    ``record_every=None`` records only the first and the last sample (metrics only, no
+    trajectories kept). ``parallel`` spreads scenarios over ``threads`` numba threads.
+    """
+    kern = build_kernel(config)
+    work = arrays.copy()
+    b, n = work.hunters.shape[:2]
+    every = n_steps if record_every is None else record_every
+    time = record_times(dt, n_steps, every)
+    r = time.size
+    rec_h = np.full((r, b, n, len(STATE)), np.nan)
+    rec_p = np.full((r, b, len(INVADER_RECORD)), np.nan)
+    rec_s = np.full((r, b, n, len(SIGNALS)), np.nan)
+    stats = np.zeros((b, 3))
+    stats[:, 0] = np.inf
+    status = np.zeros((b, len(STATUS)), dtype=np.int64)
+    status[:, 3] = -1
+    args = (
+        work.hunters, work.invader, work.vessel, work.slots, work.law, work.gains,
+        work.invader_par, work.disturbance, work.inputs,
+        0, int(n_steps), float(dt), int(every), np.array(tol, dtype=float),
+        rec_h, rec_p, rec_s, stats, status,
+    )  # fmt: skip
+    if parallel:
+        previous = numba.get_num_threads()
+        numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
+        try:
+            kern.run_parallel(*args)
+        finally:
+            numba.set_num_threads(previous)
+    else:
+        kern.run_serial(*args)
+    return BatchOutput(time, rec_h, rec_p, rec_s, work, stats, status, float(dt), int(n_steps))
+
+
+def failure_reason(status_row: np.ndarray, dt: float) -> str | None:
+    """A sentence saying when and which vehicle failed, or None for a clean run."""
+    code, step, vehicle = int(status_row[0]), int(status_row[1]), int(status_row[2])
+    if code == engine.OK:
+        return None
+    who = "the invader" if vehicle < 0 else f"hunter {vehicle}"
+    t = step * dt
+    if code == engine.ON_INVADER:
+        return f"{who} reached the invader's position at t = {t:.2f} s (bearing undefined)"
+    return f"{who} diverged (non-finite or runaway state) at t = {t:.2f} s"
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One run, recorded: time-major arrays with the vehicle axis second.
+
+    ``time`` (T,) s; ``hunters`` (T, N, 8) in :data:`~usvhunt.engine.STATE` order;
+    ``invader`` (T, 5) in :data:`~usvhunt.engine.INVADER_RECORD` order
+    ``[x, y, ψ, vx, vy]``; ``signals`` (T, N, 7) in :data:`~usvhunt.engine.SIGNALS` order.
+    ``min_separation`` [m], ``peak_tau1`` [N], ``peak_tau3`` [N·m] are taken over every
+    RK4 step; ``last_unsettled_step`` is the last step at which the settling criterion
+    failed (−1: never).
+    """
+
+    scenario: Scenario
+    time: np.ndarray
+    hunters: np.ndarray
+    invader: np.ndarray
+    signals: np.ndarray
+    min_separation: float
+    peak_tau1: float
+    peak_tau3: float
+    last_unsettled_step: int
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def state(self, name: str) -> np.ndarray:
+        """Hunter state component ``name`` (one of STATE), shape (T, N)."""
+        return self.hunters[..., STATE.index(name)]
+
+    def signal(self, name: str) -> np.ndarray:
+        """Hunter signal ``name`` (one of SIGNALS), shape (T, N)."""
+        return self.signals[..., SIGNALS.index(name)]
+
+    @property
+    def invader_course(self) -> np.ndarray:
+        """Direction of the invader's motion atan2(vy, vx) [rad], shape (T,)."""
+        return np.arctan2(self.invader[:, 4], self.invader[:, 3])
+
+    @property
+    def settling_time(self) -> float | None:
+        """Time after which the settling criterion holds at every step, or None."""
+        from .metrics import settling_time
+
+        return settling_time(self.last_unsettled_step, self.scenario.dt, self.scenario.n_steps)
+
+    def metrics(self) -> dict[str, Any]:
+        """The metrics.json quantities (see :func:`usvhunt.metrics.run_metrics`)."""
+        if "metrics" not in self._cache:
+            from .metrics import run_metrics
+
+            self._cache["metrics"] = run_metrics(self)
+        return self._cache["metrics"]
+
+    def to_xarray(self):
+        """An ``xarray.Dataset`` with dims (time, vehicle); units and the scenario in attrs."""
+        import xarray as xr
+
+        data = {}
+        for i, name in enumerate(STATE):
+            data[name] = (("time", "vehicle"), self.hunters[..., i])
+        for i, name in enumerate(SIGNALS):
+            data[name] = (("time", "vehicle"), self.signals[..., i])
+        for i, name in enumerate(INVADER_RECORD):
+            data[f"invader_{name}"] = (("time",), self.invader[:, i])
+        ds = xr.Dataset(
+            data,
+            coords={"time": self.time, "vehicle": np.arange(self.scenario.n_hunters)},
+        )
+        for name in ds.data_vars:
+            base = name.removeprefix("invader_")
+            ds[name].attrs["units"] = _UNITS.get(base, "")
+            if base in _LONG_NAMES:
+                prefix = "invader " if name.startswith("invader_") else ""
+                ds[name].attrs["long_name"] = prefix + _LONG_NAMES[base]
+        ds["time"].attrs["units"] = "s"
+        ds.attrs.update(
+            scenario=self.scenario.name,
+            scenario_toml=_scenario_text(self.scenario),
+            gains=self.scenario.gains_label,
+            metrics_json=json.dumps(self.metrics()),
+            conventions="usvhunt docs/conventions.md",
+        )
+        return ds
+
+    def to_netcdf(self, path) -> None:
+        """Write :meth:`to_xarray` as NetCDF, whole or not at all."""
+        ds = self.to_xarray()
+        with atomic_path(path) as tmp:
+            ds.to_netcdf(tmp)
+
+    def to_csv(self, path) -> None:
+        """Write a long table (one row per time and vehicle), whole or not at all."""
+        frame = self.to_xarray().to_dataframe().reset_index()
+        with atomic_path(path) as tmp:
+            frame.to_csv(tmp, index=False)
+
+
+def _scenario_text(scenario: Scenario) -> str:
+    try:
+        return scenario_to_toml(scenario)
+    except ConfigError as exc:
+        return f"# not representable as TOML: {exc}"
+
+
+def simulate(scenario: Scenario, *, record_every: int | None = None) -> SimulationResult:
+    """Run one scenario with fixed-step RK4 and record every ``record_every``-th step.
+
+    ``record_every`` defaults to the scenario's. Raises :class:`SimulationDiverged` naming
+    the time and the vehicle if the run becomes non-finite or a hunter lands on the invader.
+    """
+    every = scenario.record_every if record_every is None else record_every
+    out = run_batch(
+        scenario.kernel_config(),
+        scenario_arrays(scenario),
+        dt=scenario.dt,
+        n_steps=scenario.n_steps,
+        record_every=every,
+        tol=(scenario.settling.distance, scenario.settling.bearing),
+    )
+    reason = failure_reason(out.status[0], scenario.dt)
+    if reason is not None:
+        code, step, vehicle = (int(v) for v in out.status[0, :3])
+        raise SimulationDiverged(
+            f"scenario {scenario.name!r}: {reason}",
+            time_s=step * scenario.dt,
+            vehicle="invader" if vehicle < 0 else vehicle,
+            reason="on_invader" if code == engine.ON_INVADER else "diverged",
+        )
+    return SimulationResult(
+        scenario=scenario,
+        time=out.time,
+        hunters=out.hunters[:, 0],
+        invader=out.invader[:, 0],
+        signals=out.signals[:, 0],
+        min_separation=float(out.stats[0, 0]),
+        peak_tau1=float(out.stats[0, 1]),
+        peak_tau3=float(out.stats[0, 2]),
+        last_unsettled_step=int(out.status[0, 3]),
+    )
