@@ -87,7 +87,7 @@ class AutopilotOptions:
 
 
 def heading_gains_by_pole_placement(
-    vessel: VesselParams = VesselParams(), *, omega: float, zeta: float, ratio: float
+    vessel: VesselParams | None = None, *, omega: float, zeta: float, ratio: float
 ) -> PIDGains:
     """PID heading gains placing the closed-loop poles of the linearised yaw model.
 
@@ -103,6 +103,7 @@ def heading_gains_by_pole_placement(
     check_positive("omega", omega)
     check_positive("zeta", zeta)
     check_positive("ratio", ratio)
+    vessel = VesselParams() if vessel is None else vessel
     m33, d33 = vessel.m33, vessel.d33
     kd = m33 * omega * (2.0 * zeta + ratio) - d33
     if kd < 0:
@@ -146,20 +147,43 @@ def gains_preset(name: str) -> Gains:
         ) from None
 
 
+@part
+def pid_track(h, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel, on_error):
+    """The PID law of eqs. (22)–(23), negative feedback, for given references.
+
+    ``h`` is one hunter's state ``[x, y, ψ, u, v, r, z_u, z_ψ]``; ``u_ref`` [m/s] and
+    ``psi_ref`` [rad] the references with time derivatives ``du_ref``, ``dpsi_ref`` (used only
+    when ``on_error``: derivative on the error rather than on the measurement).
+    Returns ``(τ1, τ3, e_u, e_ψ)``, the last two being the integrators' rates.
+    """
+    psi, u, v, r, z_u, z_psi = h[2], h[3], h[4], h[5], h[6], h[7]
+    e_u = u_ref - u
+    e_psi = wrap_angle(psi_ref - psi)
+    m11, m22, d11 = vessel[0], vessel[1], vessel[3]
+    kpu, kiu, kdu, kpp, kip, kdp = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
+    # u̇ = (τ1 + m22 v r − d11 u)/m11, so τ1 = P + k_du (u̇_ref − u̇) solves in closed form.
+    free = (m22 * v * r - d11 * u) / m11
+    ref = du_ref if on_error else 0.0
+    tau1 = (kpu * e_u + kiu * z_u + kdu * (ref - free)) / (1.0 + kdu / m11)
+    ref_psi = dpsi_ref if on_error else 0.0
+    tau3 = kpp * e_psi + kip * z_psi + kdp * (ref_psi - r)
+    return tau1, tau3, e_u, e_psi
+
+
 def make_pid_autopilot(options: AutopilotOptions):
-    """Compile the PID autopilot for the given build-time options.
+    """Compile the PID autopilot that follows a desired earth velocity, for ``options``.
 
     The returned part has the signature
     ``pid(h, vdx, vdy, adx, ady, gains, vessel) -> (τ1, τ3, e_u, e_ψ, u_id, v_id, ψ_id)``
-    with ``h`` one hunter's state ``[x, y, ψ, u, v, r, z_u, z_ψ]`` (z the integrator
-    states), (vdx, vdy) the desired earth velocity and (adx, ady) its time derivative,
-    ``gains`` :meth:`Gains.as_array` and ``vessel`` :meth:`VesselParams.as_array`.
+    with ``h`` one hunter's state, (vdx, vdy) the desired earth velocity and (adx, ady) its
+    time derivative, ``gains`` :meth:`Gains.as_array` and ``vessel``
+    :meth:`VesselParams.as_array`. It forms the references and calls :func:`pid_track`.
     """
     use_speed = options.surge_reference == "speed"
     on_error = options.derivative == "error"
 
     def pid(h, vdx, vdy, adx, ady, gains, vessel):
-        psi, u, v, r, z_u, z_psi = h[2], h[3], h[4], h[5], h[6], h[7]
+        psi, r = h[2], h[5]
         c = math.cos(psi)
         s = math.sin(psi)
         u_d = vdx * c + vdy * s
@@ -174,16 +198,7 @@ def make_pid_autopilot(options: AutopilotOptions):
             # d/dt (V·h) = V̇·h + V·ḣ with ḣ = r (−sin ψ, cos ψ)
             du_ref = adx * c + ady * s + r * v_d
         dpsi_d = (vdx * ady - vdy * adx) / speed2 if speed2 > 0.0 else 0.0
-        e_u = u_ref - u
-        e_psi = wrap_angle(psi_d - psi)
-        m11, m22, d11 = vessel[0], vessel[1], vessel[3]
-        kpu, kiu, kdu, kpp, kip, kdp = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
-        # u̇ = (τ1 + m22 v r − d11 u)/m11, so τ1 = P + k_du (u̇_ref − u̇) solves in closed form.
-        free = (m22 * v * r - d11 * u) / m11
-        ref = du_ref if on_error else 0.0
-        tau1 = (kpu * e_u + kiu * z_u + kdu * (ref - free)) / (1.0 + kdu / m11)
-        ref_psi = dpsi_d if on_error else 0.0
-        tau3 = kpp * e_psi + kip * z_psi + kdp * (ref_psi - r)
+        tau1, tau3, e_u, e_psi = pid_track(h, u_ref, du_ref, psi_d, dpsi_d, gains, vessel, on_error)
         return tau1, tau3, e_u, e_psi, u_d, v_d, psi_d
 
     pid.__qualname__ = f"pid_{options.surge_reference}_{options.derivative}"

@@ -58,8 +58,7 @@ class Disturbance:
         check_positive("omega_max", self.omega_max)
         if self.omega_max < self.omega_min:
             raise ConfigError(
-                f"omega_max ({self.omega_max!r}) must be >= omega_min "
-                f"({self.omega_min!r})"
+                f"omega_max ({self.omega_max!r}) must be >= omega_min ({self.omega_min!r})"
             )
         if self.seed < 0:
             raise ConfigError(f"seed must be >= 0, got {self.seed!r}")

@@ -27,7 +27,7 @@ array             shape               content
 ``inputs``        (B, N, 2)           external inputs held over a call (for custom parts)
 ``tol``           (2,)                settling thresholds on max|e_l| [m], max|e_α| [rad]
 ``rec_hunters``   (R, B, N, 8)        recorded states (R = 0: record nothing)
-``rec_invader``   (R, B, 5)           recorded :data:`INVADER_RECORD`   
+``rec_invader``   (R, B, 5)           recorded :data:`INVADER_RECORD`
 ``rec_signals``   (R, B, N, 7)        recorded :data:`SIGNALS`
 ``stats``         (B, 3)              min hunter separation [m], peak |τ1|, peak |τ3|
 ``status``        (B, 4)              :data:`STATUS` fields (int64)
@@ -39,7 +39,7 @@ array             shape               content
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from typing import Any, Literal, NamedTuple
 
@@ -47,7 +47,7 @@ import numba
 import numpy as np
 
 from . import _jit
-from .autopilot import AutopilotOptions, make_pid_autopilot
+from .autopilot import AutopilotOptions, make_pid_autopilot, pid_track
 from .disturbance import multisine_disturbance, no_disturbance
 from .geometry import body_to_earth
 from .hunting_law import desired_velocity
@@ -82,12 +82,21 @@ class KernelConfig:
     (ideal velocity tracking: ṗ_i = V_id, the setting of Theorem 1).
     ``invader_model``: ``"harmonic"`` (constant or sinusoidal) or ``"sampled"`` (a function).
     ``disturbance``: ``"none"`` or ``"multisine"``.
+    ``control``: ``"law"`` (the hunting law drives the autopilot), or an external controller
+    through the ``inputs`` array: ``"forces"`` (inputs are τ1 [N], τ3 [N·m]) or
+    ``"references"`` (inputs are the surge [m/s] and heading [rad] references of the PID).
+    The hunting errors are computed and recorded in every case.
     """
 
+    def __post_init__(self) -> None:
+        if self.hunter_model == "kinematic" and self.control != "law":
+            raise ValueError(f"control={self.control!r} needs hunter_model='dynamic'")
+
     hunter_model: Literal["dynamic", "kinematic"] = "dynamic"
+    control: Literal["law", "forces", "references"] = "law"
     invader_model: Literal["harmonic", "sampled"] = "harmonic"
     disturbance: Literal["none", "multisine"] = "none"
-    autopilot: AutopilotOptions = AutopilotOptions()
+    autopilot: AutopilotOptions = field(default_factory=AutopilotOptions)
 
     @property
     def key(self) -> str:
@@ -96,6 +105,7 @@ class KernelConfig:
         return "-".join(
             (
                 self.hunter_model,
+                self.control,
                 self.invader_model,
                 self.disturbance,
                 a.surge_reference,
@@ -114,6 +124,42 @@ class Kernel(NamedTuple):
 
 
 _INVADERS = {"harmonic": harmonic_rates, "sampled": sampled_rates}
+
+
+def _law_control(options: AutopilotOptions):
+    """The paper's inner loop: PID tracking of the hunting law's desired velocity."""
+    pid = make_pid_autopilot(options)
+
+    def control(h, vdx, vdy, adx, ady, gains, vessel, inputs):
+        return pid(h, vdx, vdy, adx, ady, gains, vessel)
+
+    return _jit.part(control, key=f"law-{options.surge_reference}-{options.derivative}")
+
+
+def _reference_control(options: AutopilotOptions):
+    """PID tracking of external surge and heading references ``inputs = (u_ref, ψ_ref)``."""
+
+    def control(h, vdx, vdy, adx, ady, gains, vessel, inputs):
+        tau1, tau3, e_u, e_psi = pid_track(h, inputs[0], 0.0, inputs[1], 0.0, gains, vessel, False)
+        return tau1, tau3, e_u, e_psi, inputs[0], 0.0, inputs[1]
+
+    return _jit.part(control, key="references")
+
+
+def _force_control(options: AutopilotOptions):
+    """External surge force and yaw moment ``inputs = (τ1, τ3)``; integrators stay at 0."""
+
+    def control(h, vdx, vdy, adx, ady, gains, vessel, inputs):
+        c = math.cos(h[2])
+        s = math.sin(h[2])
+        u_d = vdx * c + vdy * s
+        v_d = -vdx * s + vdy * c
+        return inputs[0], inputs[1], 0.0, 0.0, u_d, v_d, math.atan2(vdy, vdx)
+
+    return _jit.part(control, key="forces")
+
+
+_CONTROLS = {"law": _law_control, "references": _reference_control, "forces": _force_control}
 _DISTURBANCES = {"none": no_disturbance, "multisine": multisine_disturbance}
 
 
@@ -142,7 +188,7 @@ def _make_hunter(config: KernelConfig):
 
         return hunter
 
-    pid = make_pid_autopilot(config.autopilot)
+    control = _CONTROLS[config.control](config.autopilot)
 
     def hunter(t, h, p, iout, slot, law, gains, vessel, dist, inputs, dh, sig):
         k, omega = law[0], law[1]
@@ -151,7 +197,9 @@ def _make_hunter(config: KernelConfig):
             p[0], p[1], iout[0], iout[1], iout[2], iout[3], h[0], h[1], vx, vy,
             slot[0], slot[1] + omega * t, omega, k,
         )  # fmt: skip
-        tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = pid(h, vdx, vdy, adx, ady, gains, vessel)
+        tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
+            h, vdx, vdy, adx, ady, gains, vessel, inputs
+        )
         dx, dy, dpsi, du, dv, dr = vessel_rates(h[2], h[3], h[4], h[5], tau1, tau3, vessel)
         d_u, d_v, d_r, d_psi = disturb(t, dist)
         dh[0] = dx

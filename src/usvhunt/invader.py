@@ -172,7 +172,7 @@ def sampled_rates(t, p, hunters, params, dp, out):
     h = params[1]
     n = (params.size - 2) // 2
     pos = t / h
-    j = min(max(int(math.floor(pos)), 0), n - 2)
+    j = min(max(math.floor(pos), 0), n - 2)
     frac = pos - j
     base = 2 + 2 * j
     v0x, v0y = params[base], params[base + 1]
@@ -192,13 +192,3 @@ def _prescribed(vx, vy, ax, ay, heading, dp, out):
     out[2] = ax
     out[3] = ay
     out[4] = math.atan2(vy, vx) if math.isnan(heading) else heading
-
-
-def speed_bound(invader: Invader) -> float:
-    """An upper bound of |V_p| in m/s (used for sanity checks and default plot extents)."""
-    vel = invader.velocity
-    if isinstance(vel, ConstantVelocity):
-        return math.hypot(vel.vx, vel.vy)
-    if isinstance(vel, SinusoidalVelocity):
-        return math.hypot(abs(vel.vx) + abs(vel.ax), abs(vel.vy) + abs(vel.ay))
-    return math.nan

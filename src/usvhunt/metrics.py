@@ -66,8 +66,11 @@ def course_error(psi: np.ndarray, course: np.ndarray) -> np.ndarray:
 def final_metrics(
     hunters: np.ndarray, signals: np.ndarray, invader: np.ndarray
 ) -> dict[str, np.ndarray]:
-    """Metrics of the final sample: ``hunters`` (..., N, 8), ``signals`` (..., N, 7),
-    ``invader`` (..., 5) as recorded (``[x, y, ψ, vx, vy]``)."""
+    """Metrics of the final sample, over any leading batch axes.
+
+    ``hunters`` (..., N, 8), ``signals`` (..., N, 7), ``invader`` (..., 5) as recorded
+    (``[x, y, ψ, vx, vy]``).
+    """
     course = np.arctan2(invader[..., 4], invader[..., 3])
     return {
         "final_distance_error_m": np.abs(signals[..., 0]),
@@ -81,7 +84,7 @@ def final_metrics(
 
 
 def _plain(value: Any) -> Any:
-    """numpy scalars/arrays to JSON-ready Python values (inf becomes None)."""
+    """Convert numpy scalars/arrays to JSON-ready Python values (inf becomes None)."""
     if isinstance(value, np.ndarray):
         return [_plain(v) for v in value.tolist()]
     if isinstance(value, float | np.floating):

@@ -280,7 +280,9 @@ PAPER_SLOTS = ((3.0, -math.pi / 3.0), (3.0, -math.pi), (3.0, math.pi / 3.0))
 PAPER_DISTURBANCE = Disturbance(u=0.05, v=0.05, r=0.05, psi=0.01, seed=2019)
 
 
-def _paper(name: str, description: str, velocity, disturbance=Disturbance()) -> Scenario:
+def _paper(
+    name: str, description: str, velocity, disturbance: Disturbance | None = None
+) -> Scenario:
     hunters = tuple(
         Hunter(x=x, y=y, psi=psi, l_d=ld, alpha_d=ad)
         for (x, y, psi), (ld, ad) in zip(PAPER_HUNTERS, PAPER_SLOTS, strict=True)
@@ -295,7 +297,7 @@ def _paper(name: str, description: str, velocity, disturbance=Disturbance()) -> 
         # course here, which is what the headings converge to (ERRATA 8).
         invader=Invader(x=8.0, y=6.0, velocity=velocity),
         gains="paper",
-        disturbance=disturbance,
+        disturbance=Disturbance() if disturbance is None else disturbance,
     )
 
 
