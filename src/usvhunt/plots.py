@@ -60,7 +60,7 @@ def plot_trajectories(result, ax=None, *, outlines: int = 4):
         )
     slots = sc.slot_angles() + sc.ring_rate * result.time[-1]
     for i in range(n):
-        ax.plot(x[:, i], y[:, i], color=colors[i], lw=1.2, label=f"hunter {i + 1}")
+        ax.plot(x[:, i], y[:, i], color=colors[i], lw=1.2, label=f"hunter {i}")
         for k in picks:
             alpha = 0.35 if k != picks[-1] else 1.0
             poly = hull_outline(x[k, i], y[k, i], psi[k, i], scale)
@@ -92,7 +92,7 @@ def _time_series(result, names, labels, title, axes=None):
     for ax, name, label in zip(np.atleast_1d(axes), names, labels, strict=True):
         data = result.signal(name)
         for i in range(data.shape[1]):
-            ax.plot(result.time, data[:, i], color=colors[i], label=f"hunter {i + 1}")
+            ax.plot(result.time, data[:, i], color=colors[i], label=f"hunter {i}")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     np.atleast_1d(axes)[0].set_title(f"{result.scenario.name}: {title}")
@@ -132,7 +132,7 @@ def plot_headings(result, axes=None):
         # Shift each unwrapped heading by whole turns so its end sits next to the course.
         h = np.unwrap(psi[:, i])
         h -= 2 * np.pi * np.round((h[-1] - course[-1]) / (2 * np.pi))
-        axes[0].plot(result.time, h, color=colors[i], label=f"hunter {i + 1}")
+        axes[0].plot(result.time, h, color=colors[i], label=f"hunter {i}")
         diff = (psi[:, i] - result.invader_course + np.pi) % (2 * np.pi) - np.pi
         axes[1].plot(result.time, diff, color=colors[i])
     axes[0].plot(result.time, course, color=INVADER_COLOR, lw=2, ls="--", label="invader course")

@@ -16,12 +16,12 @@ import math
 import tomllib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import pydantic
 import tomli_w
-from pydantic import ConfigDict, TypeAdapter
+from pydantic import ConfigDict, Discriminator, Tag, TypeAdapter
 
 from .autopilot import GAIN_PRESETS, AutopilotOptions, Gains, gains_preset
 from .disturbance import Disturbance
@@ -29,6 +29,13 @@ from .engine import MIN_RANGE, KernelConfig
 from .errors import ConfigError, check_finite, check_positive
 from .invader import ConstantVelocity, FunctionVelocity, Invader, SinusoidalVelocity
 from .vessel import VesselParams
+
+#: ``gains`` in a file: a preset name or a table; chosen by the input's type, so an error
+#: is reported against the branch the user meant.
+GainsField = Annotated[
+    Annotated[Gains, Tag("table")] | Annotated[Literal["paper", "tuned"], Tag("preset")],
+    Discriminator(lambda v: "preset" if isinstance(v, str) else "table"),
+]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -97,7 +104,7 @@ class Scenario:
     record_every: int = 1
     hunters: tuple[Hunter, ...] = ()
     invader: Invader = field(default_factory=Invader)
-    gains: Gains | Literal["paper", "tuned"] = "paper"
+    gains: GainsField = "paper"
     autopilot: AutopilotOptions = field(default_factory=AutopilotOptions)
     vessel: VesselParams = field(default_factory=VesselParams)
     disturbance: Disturbance = field(default_factory=Disturbance)
@@ -180,7 +187,8 @@ class Scenario:
 
 
 _ADAPTER = TypeAdapter(Scenario)
-_UNION_TAGS = {"constant", "sinusoidal", "function"}
+#: pydantic puts the chosen union branch into error locations; users never wrote these.
+_UNION_TAGS = {"velocity": {"constant", "sinusoidal", "function"}, "gains": {"table", "preset"}}
 
 
 def _format_loc(loc: tuple) -> str:
@@ -188,7 +196,7 @@ def _format_loc(loc: tuple) -> str:
     for i, part in enumerate(loc):
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in _UNION_TAGS and i > 0 and loc[i - 1] == "velocity":
+        elif i > 0 and part in _UNION_TAGS.get(loc[i - 1], ()):
             continue  # pydantic's discriminated-union tag, not a key the user wrote
         else:
             out += f".{part}" if out else str(part)

@@ -1,0 +1,77 @@
+import json
+import subprocess
+import sys
+
+import usvhunt
+from usvhunt.cli import main
+from usvhunt.metrics import METRIC_KEYS
+from usvhunt.scenario import load_scenario
+
+
+def test_run_writes_metrics_and_figures(tmp_path, capsys):
+    out = tmp_path / "tmp"
+    assert main(["run", "paper-constant", "--out", str(out), "--netcdf"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    required = {
+        "scenario", "hunters", "t_final", "final_distance_error_m", "final_bearing_error_rad",
+        "settling_time_s", "final_spacing_rad", "heading_spread_rad", "course_error_rad",
+        "min_separation_m", "peak_surge_force", "peak_yaw_moment",
+    }  # fmt: skip
+    assert required <= set(metrics) and set(METRIC_KEYS) == set(metrics)
+    assert metrics["scenario"] == "paper-constant" and metrics["hunters"] == 3
+    assert len(metrics["final_distance_error_m"]) == 3
+    assert abs(sum(metrics["final_spacing_rad"]) - 2 * 3.141592653589793) < 1e-9
+    for name in ("trajectories", "errors", "headings", "inputs"):
+        png = (out / f"{name}.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    assert (out / "trajectory.nc").stat().st_size > 0
+    stdout = capsys.readouterr().out
+    assert "settling time" in stdout and "metrics.json" in stdout
+
+
+def test_show_prints_toml_that_runs_unchanged(tmp_path, capsys):
+    for name, builtin in usvhunt.BUILTINS.items():
+        assert main(["show", name]) == 0
+        path = tmp_path / f"{name}.toml"
+        path.write_text(capsys.readouterr().out)
+        assert load_scenario(path) == builtin
+    assert (
+        main(
+            [
+                "run",
+                str(tmp_path / "paper-disturbed.toml"),
+                "--gains",
+                "tuned",
+                "--out",
+                str(tmp_path / "o"),
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
+    metrics = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert metrics["gains"] == "tuned" and metrics["settling_time_s"] < 65
+
+
+def test_list_names_the_builtins(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("paper-constant", "paper-sinusoidal", "paper-disturbed"):
+        assert name in out
+
+
+def test_reproduce_writes_comparison(tmp_path):
+    assert main(["reproduce", "--out", str(tmp_path), "--no-figures"]) == 0
+    text = (tmp_path / "comparison.md").read_text()
+    assert text.count("| paper-") == 6
+    assert "not settled" in text
+    for name in ("paper-constant", "paper-sinusoidal", "paper-disturbed"):
+        for g in ("paper", "tuned"):
+            assert (tmp_path / name / g / "metrics.json").is_file()
+
+
+def test_console_script_entry_point(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "usvhunt.cli", "list"], capture_output=True, text=True, check=True
+    )
+    assert "paper-sinusoidal" in proc.stdout
