@@ -36,7 +36,7 @@ def reference_rhs(t, hunters, invader_xy, vp, ap, slots, k, gains, vessel):
     measurement, surge reference u_id. ``hunters`` (N, 8); returns (N, 8).
     """
     m11, m22, m33, d11, d22, d33 = vessel
-    kpu, kiu, _, kpp, kip, kdp = gains
+    kpu, kiu, _, kpp, kip, kdp = gains[:6]
     xp, yp = invader_xy
     out = np.zeros_like(hunters)
     psi_p = 0.7  # any invader heading: (17) must not depend on it once V_p is fixed

@@ -130,7 +130,10 @@ def _kinematic(paper, hunters, invader, k, ring_rate=0.0):
         hunter_model="kinematic",
         ring_rate=ring_rate,
         t_final=20.0,
-        record_every=50,
+        # dt = 5 ms keeps RK4's own error (largest for hunters starting near the invader,
+        # where the Cartesian motion is fast) three decades below the 1e-6 tolerance
+        dt=0.005,
+        record_every=100,
     )
 
 

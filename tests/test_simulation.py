@@ -6,36 +6,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import usvhunt
-from usvhunt.engine import build_kernel
-from usvhunt.simulation import scenario_arrays
+from usvhunt.simulation import scenario_arrays, scenario_rhs
 
 from .conftest import reference_rhs
-
-
-def _deriv_for(scenario):
-    """scipy-style rhs f(t, y) over the flat state [hunters (N, 8), invader (8)]."""
-    kern = build_kernel(scenario.kernel_config())
-    a = scenario_arrays(scenario)
-    n = scenario.n_hunters
-    args = (
-        a.vessel[0],
-        a.slots[0],
-        a.law[0],
-        a.gains[0],
-        a.invader_par[0],
-        a.disturbance[0],
-        a.inputs[0],
-    )
-
-    def rhs(t, y):
-        hs = y[: 8 * n].reshape(n, 8).copy()
-        p = y[8 * n :].copy()
-        dh, dp = np.empty_like(hs), np.empty_like(p)
-        kern.deriv(t, hs, p, *args, dh, dp, np.empty((n, 7)), np.empty(5))
-        return np.concatenate([dh.ravel(), dp])
-
-    y0 = np.concatenate([a.hunters[0].ravel(), a.invader[0]])
-    return rhs, y0
 
 
 @pytest.mark.parametrize(
@@ -45,7 +18,7 @@ def _deriv_for(scenario):
 def test_rk4_agrees_with_solve_ivp(name, gains):
     sc = dataclasses.replace(usvhunt.get_scenario(name).with_gains(gains), t_final=1.0)
     res = usvhunt.simulate(sc)
-    rhs, y0 = _deriv_for(sc)
+    rhs, y0 = scenario_rhs(sc)
     ref = solve_ivp(rhs, (0.0, 1.0), y0, method="DOP853", rtol=1e-11, atol=1e-12)
     assert ref.success
     n = sc.n_hunters
@@ -58,7 +31,7 @@ def test_compiled_rhs_matches_reference_from_the_paper(paper_constant):
     """The compiled right-hand side against a plain transcription of eqs. (1)-(23)."""
     rng = np.random.default_rng(3)
     sc = paper_constant
-    rhs, _ = _deriv_for(sc)
+    rhs, _ = scenario_rhs(sc)
     a = scenario_arrays(sc)
     for _ in range(20):
         hs = a.hunters[0].copy()

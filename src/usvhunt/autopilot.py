@@ -50,6 +50,23 @@ class PIDGains:
 
 
 @dataclass(frozen=True, kw_only=True)
+class ModelGains:
+    """Gains of the model-based autopilot: surge error rate ``k_u`` [1/s], heading
+    natural frequency ``omega`` [rad/s] and damping ``zeta``.
+    """
+
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    k_u: float = 2.0
+    omega: float = 1.5
+    zeta: float = 0.9
+
+    def __post_init__(self) -> None:
+        for name in ("k_u", "omega", "zeta"):
+            check_positive(name, getattr(self, name))
+
+
+@dataclass(frozen=True, kw_only=True)
 class Gains:
     """All gains of the closed loop: the hunting gain k [1/s] and the two PID loops.
 
@@ -61,27 +78,34 @@ class Gains:
     k: float = 0.1
     surge: PIDGains = field(default_factory=lambda: PIDGains(kp=12.0, ki=0.7, kd=0.0))
     heading: PIDGains = field(default_factory=lambda: PIDGains(kp=0.1, ki=0.0, kd=5.0))
+    model: ModelGains = field(default_factory=ModelGains)
 
     def __post_init__(self) -> None:
         check_positive("k", self.k)
 
     def as_array(self) -> np.ndarray:
-        """``[k_pu, k_iu, k_du, k_pψ, k_iψ, k_dψ]`` as the kernels take it."""
-        s, h = self.surge, self.heading
-        return np.array([s.kp, s.ki, s.kd, h.kp, h.ki, h.kd], dtype=np.float64)
+        """The gains row (layout.GAINS): surge PID, heading PID, model autopilot."""
+        s, h, m = self.surge, self.heading, self.model
+        return np.array(
+            [s.kp, s.ki, s.kd, h.kp, h.ki, h.kd, m.k_u, m.omega, m.zeta], dtype=np.float64
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
 class AutopilotOptions:
-    """Build-time choices of the PID autopilot (each selects compiled code, not a flag).
+    """Build-time choices of the autopilot (each selects compiled code, not a flag).
 
+    ``kind``: ``"pid"`` (the paper's eqs. (22)–(23)) or ``"model"`` (feedback linearisation
+    of the surge and yaw dynamics, :func:`model_track`).
     ``surge_reference``: ``"u_id"`` (paper: projection of V_id on the heading) or ``"speed"``
     (|V_id|). ``derivative``: ``"measurement"`` (−k_d r, no kick when ψ_id jumps) or
-    ``"error"`` (k_d d/dt(desired − actual)).
+    ``"error"`` (k_d d/dt(desired − actual)); the model-based autopilot always feeds the
+    exact reference derivatives forward.
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid")
 
+    kind: Literal["pid", "model"] = "pid"
     surge_reference: SurgeReference = "u_id"
     derivative: Derivative = "measurement"
 
@@ -170,19 +194,44 @@ def pid_track(h, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel, on_error):
     return tau1, tau3, e_u, e_psi
 
 
-def make_pid_autopilot(options: AutopilotOptions):
-    """Compile the PID autopilot that follows a desired earth velocity, for ``options``.
+@part
+def model_track(h, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel):
+    """Model-based autopilot: feedback linearisation of the surge and yaw rows of eq. (2).
+
+    Cancelling the model's coupling and damping terms,
+
+        τ1 = m11 (u̇_ref + k_u e_u) − m22 v r + d11 u                 ⇒ ė_u = −k_u e_u
+        τ3 = m33 (ω² e_ψ + 2ζω (ψ̇_ref − r)) + (m22 − m11) u v + d33 r
+                                               ⇒ ë_ψ + 2ζω ė_ψ + ω² e_ψ = ψ̈_ref
+
+    (ψ̈_ref is not fed forward). Returns ``(τ1, τ3, e_u, e_ψ)`` like :func:`pid_track`.
+    """
+    u, v, r = h[3], h[4], h[5]
+    m11, m22, m33, d11, d33 = vessel[0], vessel[1], vessel[2], vessel[3], vessel[5]
+    k_u, omega, zeta = gains[6], gains[7], gains[8]
+    e_u = u_ref - u
+    e_psi = wrap_angle(psi_ref - h[2])
+    tau1 = m11 * (du_ref + k_u * e_u) - m22 * v * r + d11 * u
+    tau3 = m33 * (omega * omega * e_psi + 2.0 * zeta * omega * (dpsi_ref - r))
+    tau3 += (m22 - m11) * u * v + d33 * r
+    return tau1, tau3, e_u, e_psi
+
+
+def make_autopilot(options: AutopilotOptions):
+    """Compile the autopilot that follows a desired earth velocity, for ``options``.
 
     The returned part has the signature
-    ``pid(h, vdx, vdy, adx, ady, gains, vessel) -> (τ1, τ3, e_u, e_ψ, u_id, v_id, ψ_id)``
-    with ``h`` one hunter's state, (vdx, vdy) the desired earth velocity and (adx, ady) its
-    time derivative, ``gains`` :meth:`Gains.as_array` and ``vessel``
-    :meth:`VesselParams.as_array`. It forms the references and calls :func:`pid_track`.
+    ``autopilot(h, vdx, vdy, adx, ady, gains, vessel) -> (τ1, τ3, e_u, e_ψ, u_id, v_id, ψ_id)``
+    with ``h`` one hunter's state, (vdx, vdy) the desired velocity through the water and
+    (adx, ady) its time derivative, ``gains`` :meth:`Gains.as_array` and ``vessel``
+    :meth:`VesselParams.as_array`. It forms the surge and heading references (with their
+    exact derivatives) and calls :func:`pid_track` or :func:`model_track`.
     """
     use_speed = options.surge_reference == "speed"
     on_error = options.derivative == "error"
+    model = options.kind == "model"
 
-    def pid(h, vdx, vdy, adx, ady, gains, vessel):
+    def autopilot(h, vdx, vdy, adx, ady, gains, vessel):
         psi, r = h[2], h[5]
         c = math.cos(psi)
         s = math.sin(psi)
@@ -198,8 +247,15 @@ def make_pid_autopilot(options: AutopilotOptions):
             # d/dt (V·h) = V̇·h + V·ḣ with ḣ = r (−sin ψ, cos ψ)
             du_ref = adx * c + ady * s + r * v_d
         dpsi_d = (vdx * ady - vdy * adx) / speed2 if speed2 > 0.0 else 0.0
-        tau1, tau3, e_u, e_psi = pid_track(h, u_ref, du_ref, psi_d, dpsi_d, gains, vessel, on_error)
+        if model:
+            tau1, tau3, e_u, e_psi = model_track(h, u_ref, du_ref, psi_d, dpsi_d, gains, vessel)
+        else:
+            tau1, tau3, e_u, e_psi = pid_track(
+                h, u_ref, du_ref, psi_d, dpsi_d, gains, vessel, on_error
+            )
         return tau1, tau3, e_u, e_psi, u_d, v_d, psi_d
 
-    pid.__qualname__ = f"pid_{options.surge_reference}_{options.derivative}"
-    return part(pid)
+    autopilot.__qualname__ = (
+        f"autopilot_{options.kind}_{options.surge_reference}_{options.derivative}"
+    )
+    return part(autopilot)

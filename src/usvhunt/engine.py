@@ -1,7 +1,8 @@
 """The compiled closed loop: parts composed into one RK4 kernel over (batch, vehicle) arrays.
 
 :func:`build_kernel` takes a :class:`KernelConfig` — which invader model, hunter model,
-disturbance and autopilot variant — and composes the matching compiled parts into
+controller, autopilot, disturbance, current, actuator limits, safety filter and sensing —
+and composes the matching compiled parts into
 
 - ``deriv``: the right-hand side of one scenario (callable from Python, e.g. by solve_ivp);
 - ``run_serial`` / ``run_parallel``: fixed-step RK4 over a whole batch, the second with
@@ -11,7 +12,16 @@ disturbance and autopilot variant — and composes the matching compiled parts i
 A choice is made by *which part is composed*, never by a flag tested inside the loop.
 Kernels are cached in memory per configuration and on disk by numba (see ``_jit.py``).
 
-Array layout (all float64, C order; B scenarios, N hunters):
+One evaluation of ``deriv`` at time t:
+
+1. the invader part gives its rates and (v, a, ψ) through the water; the current is added;
+2. the sensing part gives what the hunters believe of the invader (truth or the filter's
+   prediction);
+3. per hunter: ground velocity, the hunting law's V_id and V̇_id (eq. (17), earth form),
+   the safety filter, the current compensation, the autopilot (or external inputs), the
+   actuator limits, the vessel model (eqs. (1)–(2)) and the disturbance.
+
+Array layout (float64, C order; B scenarios, N hunters; names in :mod:`usvhunt.layout`):
 
 ================  ==================  ======================================================
 array             shape               content
@@ -21,16 +31,19 @@ array             shape               content
 ``vessel``        (B, 6)              m11, m22, m33, d11, d22, d33
 ``slots``         (B, N, 2)           l_id [m], α_id(0) [rad]
 ``law``           (B, 2)              k [1/s], ring rate ω [rad/s] (α_id(t) = α_id(0) + ω t)
-``gains``         (B, 6)              k_pu, k_iu, k_du, k_pψ, k_iψ, k_dψ
+``gains``         (B, 9)              :data:`GAINS`
 ``invader_par``   (B, P)              the invader model's parameter row
 ``disturbance``   (B, N, 4, M, 3)     amplitude, ω, φ per channel and component
-``inputs``        (B, N, 2)           external inputs held over a call (for custom parts)
-``tol``           (2,)                settling thresholds on max|e_l| [m], max|e_α| [rad]
+``inputs``        (B, N, 2)           external inputs (``control`` "forces"/"references")
+``env``           (B, 13)             :data:`ENV`: current, limits, safety, sensing
+``estimate``      (B, 11)             the invader estimate (``estimation.ESTIMATE``)
+``noise``         (B, K, 2)           standard-normal draws of the position fixes
+``tol``           (3,)                :data:`TOL`
 ``rec_hunters``   (R, B, N, 8)        recorded states (R = 0: record nothing)
 ``rec_invader``   (R, B, 5)           recorded :data:`INVADER_RECORD`
 ``rec_signals``   (R, B, N, 7)        recorded :data:`SIGNALS`
-``stats``         (B, 3)              min hunter separation [m], peak |τ1|, peak |τ3|
-``status``        (B, 4)              :data:`STATUS` fields (int64)
+``stats``         (B, 5)              :data:`STATS`
+``status``        (B, 6)              :data:`STATUS` (int64)
 ================  ==================  ======================================================
 
 ``stats`` and ``status`` accumulate across calls, so a run can be advanced in pieces.
@@ -47,56 +60,73 @@ import numba
 import numpy as np
 
 from . import _jit
-from .autopilot import AutopilotOptions, make_pid_autopilot, pid_track
+from .actuators import no_limits, saturate
+from .autopilot import AutopilotOptions, make_autopilot, pid_track
+from .current import no_current, uniform_current
 from .disturbance import multisine_disturbance, no_disturbance
-from .geometry import body_to_earth
-from .hunting_law import desired_velocity
-from .invader import harmonic_rates, sampled_rates
+from .estimation import estimated_invader, kalman_fix, no_fix, true_invader
+from .geometry import body_to_earth, range_bearing
+from .hunting_law import desired_velocity, hunting_errors
+from .invader import evasive_rates, harmonic_rates, sampled_rates
+from .layout import (
+    ENV,
+    GAINS,
+    INVADER_RECORD,
+    INVADER_SIGNALS,
+    SIGNALS,
+    STATE,
+    STATS,
+    STATUS,
+    TOL,
+)
+from .safety import barrier_filter, no_safety
 from .vessel import vessel_rates
 
-#: State components of every vehicle; z_u and z_ψ are the autopilot's integrator states.
-STATE = ("x", "y", "psi", "u", "v", "r", "z_u", "z_psi")
-#: Per-hunter signals recorded beside the state: hunting errors, desired body velocity and
-#: heading, inputs.
-SIGNALS = ("e_l", "e_alpha", "u_d", "v_d", "psi_d", "tau1", "tau3")
-#: Invader signals computed at every evaluation: earth-frame velocity, acceleration, heading.
-INVADER_SIGNALS = ("vx", "vy", "ax", "ay", "psi")
-#: What is recorded of the invader: position, heading, earth-frame velocity.
-INVADER_RECORD = ("x", "y", "psi", "vx", "vy")
-#: Fields of the integer ``status`` array.
-STATUS = ("code", "fail_step", "fail_vehicle", "last_unsettled_step")
+__all__ = [
+    "ENV", "GAINS", "INVADER_RECORD", "INVADER_SIGNALS", "SIGNALS", "STATE", "STATS",
+    "STATUS", "TOL", "Kernel", "KernelConfig", "build_kernel",
+]  # fmt: skip
+
 #: Status codes.
 OK, DIVERGED, ON_INVADER = 0, 1, 2
 #: A hunter whose speed or yaw rate exceeds this (m/s, rad/s) is reported as diverged.
 DIVERGENCE_BOUND = 1.0e3
 #: A hunter closer than this (m) to the invader makes the bearing undefined (ERRATA 3).
 MIN_RANGE = 1.0e-9
-N_STATE, N_SIGNALS, N_INPUTS = len(STATE), len(SIGNALS), 2
+N_STATE, N_SIGNALS, N_INPUTS, N_ENV = len(STATE), len(SIGNALS), 2, len(ENV)
 
 
 @dataclass(frozen=True, kw_only=True)
 class KernelConfig:
     """Build-time composition of the closed loop.
 
-    ``hunter_model``: ``"dynamic"`` (eqs. (1)–(3) with the PID autopilot) or ``"kinematic"``
+    ``hunter_model``: ``"dynamic"`` (eqs. (1)–(3) with an autopilot) or ``"kinematic"``
     (ideal velocity tracking: ṗ_i = V_id, the setting of Theorem 1).
-    ``invader_model``: ``"harmonic"`` (constant or sinusoidal) or ``"sampled"`` (a function).
-    ``disturbance``: ``"none"`` or ``"multisine"``.
     ``control``: ``"law"`` (the hunting law drives the autopilot), or an external controller
     through the ``inputs`` array: ``"forces"`` (inputs are τ1 [N], τ3 [N·m]) or
     ``"references"`` (inputs are the surge [m/s] and heading [rad] references of the PID).
     The hunting errors are computed and recorded in every case.
+    ``invader_model``: ``"harmonic"`` (constant or sinusoidal), ``"sampled"`` (a function)
+    or ``"evasive"`` (a fleeing vessel).
+    ``disturbance``: ``"none"`` or ``"multisine"``. ``current``: ``"none"``, ``"drift"``
+    (every vessel drifts; the law ignores it) or ``"compensated"`` (the law subtracts it).
+    ``limits``: ``"none"`` or ``"saturate"``. ``safety``: ``"none"`` or ``"barrier"``.
+    ``sensing``: ``"truth"`` or ``"kalman"``.
     """
+
+    hunter_model: Literal["dynamic", "kinematic"] = "dynamic"
+    control: Literal["law", "forces", "references"] = "law"
+    invader_model: Literal["harmonic", "sampled", "evasive"] = "harmonic"
+    disturbance: Literal["none", "multisine"] = "none"
+    autopilot: AutopilotOptions = field(default_factory=AutopilotOptions)
+    current: Literal["none", "drift", "compensated"] = "none"
+    limits: Literal["none", "saturate"] = "none"
+    safety: Literal["none", "barrier"] = "none"
+    sensing: Literal["truth", "kalman"] = "truth"
 
     def __post_init__(self) -> None:
         if self.hunter_model == "kinematic" and self.control != "law":
             raise ValueError(f"control={self.control!r} needs hunter_model='dynamic'")
-
-    hunter_model: Literal["dynamic", "kinematic"] = "dynamic"
-    control: Literal["law", "forces", "references"] = "law"
-    invader_model: Literal["harmonic", "sampled"] = "harmonic"
-    disturbance: Literal["none", "multisine"] = "none"
-    autopilot: AutopilotOptions = field(default_factory=AutopilotOptions)
 
     @property
     def key(self) -> str:
@@ -104,14 +134,11 @@ class KernelConfig:
         a = self.autopilot
         return "-".join(
             (
-                self.hunter_model,
-                self.control,
-                self.invader_model,
-                self.disturbance,
-                a.surge_reference,
-                a.derivative,
+                self.hunter_model, self.control, self.invader_model, self.disturbance,
+                a.kind, a.surge_reference, a.derivative, self.current, self.limits,
+                self.safety, self.sensing,
             )
-        )
+        )  # fmt: skip
 
 
 class Kernel(NamedTuple):
@@ -123,17 +150,23 @@ class Kernel(NamedTuple):
     run_parallel: Any
 
 
-_INVADERS = {"harmonic": harmonic_rates, "sampled": sampled_rates}
+_INVADERS = {"harmonic": harmonic_rates, "sampled": sampled_rates, "evasive": evasive_rates}
+_DISTURBANCES = {"none": no_disturbance, "multisine": multisine_disturbance}
+_CURRENTS = {"none": no_current, "drift": uniform_current, "compensated": uniform_current}
+_LIMITS = {"none": no_limits, "saturate": saturate}
+_SAFETY = {"none": no_safety, "barrier": barrier_filter}
+_SENSING = {"truth": (true_invader, no_fix), "kalman": (estimated_invader, kalman_fix)}
 
 
 def _law_control(options: AutopilotOptions):
-    """The paper's inner loop: PID tracking of the hunting law's desired velocity."""
-    pid = make_pid_autopilot(options)
+    """The paper's inner loop: the autopilot tracks the hunting law's desired velocity."""
+    autopilot = make_autopilot(options)
 
     def control(h, vdx, vdy, adx, ady, gains, vessel, inputs):
-        return pid(h, vdx, vdy, adx, ady, gains, vessel)
+        return autopilot(h, vdx, vdy, adx, ady, gains, vessel)
 
-    return _jit.part(control, key=f"law-{options.surge_reference}-{options.derivative}")
+    key = f"law-{options.kind}-{options.surge_reference}-{options.derivative}"
+    return _jit.part(control, key=key)
 
 
 def _reference_control(options: AutopilotOptions):
@@ -160,50 +193,71 @@ def _force_control(options: AutopilotOptions):
 
 
 _CONTROLS = {"law": _law_control, "references": _reference_control, "forces": _force_control}
-_DISTURBANCES = {"none": no_disturbance, "multisine": multisine_disturbance}
 
 
 def _make_hunter(config: KernelConfig):
     """Compose the per-hunter right-hand side for ``config``.
 
-    Signature: ``hunter(t, h, p, iout, slot, law, gains, vessel, dist, inputs, dh, sig)``
-    writes dh/dt (8,) and the recorded signals (7,) of one hunter.
+    Signature: ``hunter(t, i, hs, vg, inv, p, slot, law, gains, vessel, dist, inputs, env,
+    dh, sig) -> saturated`` writes dh/dt (8,) and the recorded signals (7,) of hunter i.
+    ``vg`` (N, 2) are all hunters' ground velocities, ``inv`` what the hunters believe of the
+    invader (x, y, vx, vy, ax, ay) and ``p`` the invader's true state.
     """
     disturb = _DISTURBANCES[config.disturbance]
+    current = _CURRENTS[config.current]
+    compensate = config.current == "compensated"
+    estimated = config.sensing != "truth"
+    limit = _LIMITS[config.limits]
+    safety = _SAFETY[config.safety]
 
     if config.hunter_model == "kinematic":
 
-        def hunter(t, h, p, iout, slot, law, gains, vessel, dist, inputs, dh, sig):
+        def hunter(t, i, hs, vg, inv, p, slot, law, gains, vessel, dist, inputs, env, dh, sig):
             k, omega = law[0], law[1]
+            h = hs[i]
             # The derivative of V_id (third and fourth outputs) is only used by an autopilot.
             vdx, vdy, _, _, e_l, e_a, _ = desired_velocity(
-                p[0], p[1], iout[0], iout[1], iout[2], iout[3], h[0], h[1], 0.0, 0.0,
+                inv[0], inv[1], inv[2], inv[3], inv[4], inv[5], h[0], h[1], 0.0, 0.0,
                 slot[0], slot[1] + omega * t, omega, k,
             )  # fmt: skip
+            vdx, vdy = safety(i, hs, vg[:, 0], vg[:, 1], vdx, vdy, env)
+            if estimated:
+                dist_i, alpha, _, _ = range_bearing(h[0], h[1], p[0], p[1])
+                e_l, e_a = hunting_errors(dist_i, alpha, slot[0], slot[1] + omega * t)
             dh[:] = 0.0
             dh[0] = vdx
             dh[1] = vdy
             sig[0], sig[1], sig[2], sig[3] = e_l, e_a, math.hypot(vdx, vdy), 0.0
             sig[4], sig[5], sig[6] = math.atan2(vdy, vdx), 0.0, 0.0
+            return False
 
         return hunter
 
     control = _CONTROLS[config.control](config.autopilot)
 
-    def hunter(t, h, p, iout, slot, law, gains, vessel, dist, inputs, dh, sig):
+    def hunter(t, i, hs, vg, inv, p, slot, law, gains, vessel, dist, inputs, env, dh, sig):
         k, omega = law[0], law[1]
-        vx, vy = body_to_earth(h[3], h[4], h[2])
+        h = hs[i]
         vdx, vdy, adx, ady, e_l, e_a, _ = desired_velocity(
-            p[0], p[1], iout[0], iout[1], iout[2], iout[3], h[0], h[1], vx, vy,
+            inv[0], inv[1], inv[2], inv[3], inv[4], inv[5], h[0], h[1], vg[i, 0], vg[i, 1],
             slot[0], slot[1] + omega * t, omega, k,
         )  # fmt: skip
+        vdx, vdy = safety(i, hs, vg[:, 0], vg[:, 1], vdx, vdy, env)
+        if estimated:  # build-time constant; record the true errors, not the believed ones
+            dist_i, alpha, _, _ = range_bearing(h[0], h[1], p[0], p[1])
+            e_l, e_a = hunting_errors(dist_i, alpha, slot[0], slot[1] + omega * t)
+        cx, cy = current(t, env)
+        if compensate:  # the autopilot steers through the water: ask for V_id − V_c
+            vdx -= cx
+            vdy -= cy
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
             h, vdx, vdy, adx, ady, gains, vessel, inputs
         )
+        tau1, tau3, e_u, e_psi, saturated = limit(tau1, tau3, e_u, e_psi, env)
         dx, dy, dpsi, du, dv, dr = vessel_rates(h[2], h[3], h[4], h[5], tau1, tau3, vessel)
         d_u, d_v, d_r, d_psi = disturb(t, dist)
-        dh[0] = dx
-        dh[1] = dy
+        dh[0] = dx + cx
+        dh[1] = dy + cy
         dh[2] = dpsi + d_psi
         dh[3] = du + d_u
         dh[4] = dv + d_v
@@ -212,6 +266,7 @@ def _make_hunter(config: KernelConfig):
         dh[7] = e_psi
         sig[0], sig[1], sig[2], sig[3] = e_l, e_a, u_d, v_d
         sig[4], sig[5], sig[6] = psi_d, tau1, tau3
+        return saturated
 
     return hunter
 
@@ -219,29 +274,49 @@ def _make_hunter(config: KernelConfig):
 @cache
 def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
     """Compose and compile the closed loop for ``config`` (memoised per configuration)."""
-    invader_rates = _INVADERS[config.invader_model]
     key = config.key
+    invader_rates = _INVADERS[config.invader_model]
+    current = _CURRENTS[config.current]
+    believe, fix = _SENSING[config.sensing]
     hunter = _jit.part(_make_hunter(config), key=key)
 
-    def deriv(t, hs, p, vessel, slots, law, gains, ipar, dist, inputs, dhs, dp, sig, iout):
-        invader_rates(t, p, hs, ipar, dp, iout)
+    def deriv(
+        t, hs, p, vessel, slots, law, gains, ipar, dist, inputs, env, est,
+        dhs, dp, sig, iout, vg,
+    ):  # fmt: skip
+        """Rates of one scenario; returns whether any hunter's input is saturated."""
+        invader_rates(t, p, hs, ipar, vessel, dp, iout)
+        cx, cy = current(t, env)
+        dp[0] += cx
+        dp[1] += cy
+        iout[0] += cx
+        iout[1] += cy
+        inv = believe(t, p, iout, est)
         for i in range(hs.shape[0]):
-            hunter(
-                t, hs[i], p, iout, slots[i], law, gains, vessel, dist[i], inputs[i],
+            gx, gy = body_to_earth(hs[i, 3], hs[i, 4], hs[i, 2])
+            vg[i, 0] = gx + cx
+            vg[i, 1] = gy + cy
+        saturated = False
+        for i in range(hs.shape[0]):
+            if hunter(
+                t, i, hs, vg, inv, p, slots[i], law, gains, vessel, dist[i], inputs[i], env,
                 dhs[i], sig[i],
-            )  # fmt: skip
+            ):  # fmt: skip
+                saturated = True
+        return saturated
 
     deriv = _jit.kernel(deriv, key=key)
 
     def run_one(
-        b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs,
-        step0, n_steps, dt, record_every, tol,
+        b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate,
+        noise, step0, n_steps, dt, record_every, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
         hs = hunters[b]
         p = invader[b]
+        est = estimate[b]
         n = hs.shape[0]
-        args = (vessel[b], slots[b], law[b], gains[b], ipar[b], dist[b], inputs[b])
+        args = (vessel[b], slots[b], law[b], gains[b], ipar[b], dist[b], inputs[b], env[b], est)
         k1 = np.empty_like(hs)
         k2 = np.empty_like(hs)
         k3 = np.empty_like(hs)
@@ -254,12 +329,16 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
         p_tmp = np.empty_like(p)
         sig = np.empty((n, N_SIGNALS))
         iout = np.empty(len(INVADER_SIGNALS))
+        vg = np.empty((n, 2))
         n_rec = rec_hunters.shape[0]
         half = 0.5 * dt
+        sixth = dt / 6.0
         for s in range(n_steps + 1):
-            t = (step0 + s) * dt
-            deriv(t, hs, p, *args, k1, q1, sig, iout)
-            _observe(step0 + s, hs, sig, tol, stats[b], status[b])
+            step = step0 + s
+            t = step * dt
+            fix(step, t, p, est, noise[b], env[b])
+            saturated = deriv(t, hs, p, *args, k1, q1, sig, iout, vg)
+            _observe(step, hs, sig, saturated, tol, stats[b], status[b])
             if n_rec > 0 and (s % record_every == 0 or s == n_steps):
                 r = s // record_every if s % record_every == 0 else n_rec - 1
                 rec_hunters[r, b] = hs
@@ -271,47 +350,48 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
                 rec_signals[r, b] = sig
             if s == n_steps:
                 break
-            h_tmp[:] = hs + half * k1
-            p_tmp[:] = p + half * q1
-            deriv(t + half, h_tmp, p_tmp, *args, k2, q2, sig, iout)
-            h_tmp[:] = hs + half * k2
-            p_tmp[:] = p + half * q2
-            deriv(t + half, h_tmp, p_tmp, *args, k3, q3, sig, iout)
-            h_tmp[:] = hs + dt * k3
-            p_tmp[:] = p + dt * q3
-            deriv(t + dt, h_tmp, p_tmp, *args, k4, q4, sig, iout)
-            hs += (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            p += (dt / 6.0) * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
+            _axpy(h_tmp, hs, half, k1)
+            _axpy(p_tmp, p, half, q1)
+            deriv(t + half, h_tmp, p_tmp, *args, k2, q2, sig, iout, vg)
+            _axpy(h_tmp, hs, half, k2)
+            _axpy(p_tmp, p, half, q2)
+            deriv(t + half, h_tmp, p_tmp, *args, k3, q3, sig, iout, vg)
+            _axpy(h_tmp, hs, dt, k3)
+            _axpy(p_tmp, p, dt, q3)
+            deriv(t + dt, h_tmp, p_tmp, *args, k4, q4, sig, iout, vg)
+            _path(sixth, k1, k2, k3, k4, stats[b])
+            _rk4_combine(hs, sixth, k1, k2, k3, k4)
+            _rk4_combine(p, sixth, q1, q2, q3, q4)
             code, vehicle = _check(hs, p)
             if code != OK:
                 status[b, 0] = code
-                status[b, 1] = step0 + s + 1
+                status[b, 1] = step + 1
                 status[b, 2] = vehicle
                 break
 
     run_one = _jit.part(run_one, key=key)
 
     def run_serial(
-        hunters, invader, vessel, slots, law, gains, ipar, dist, inputs,
+        hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
         step0, n_steps, dt, record_every, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
         for b in range(hunters.shape[0]):
             run_one(
-                b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs,
-                step0, n_steps, dt, record_every, tol,
+                b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
+                estimate, noise, step0, n_steps, dt, record_every, tol,
                 rec_hunters, rec_invader, rec_signals, stats, status,
             )  # fmt: skip
 
     def run_parallel(
-        hunters, invader, vessel, slots, law, gains, ipar, dist, inputs,
+        hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
         step0, n_steps, dt, record_every, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
         for b in numba.prange(hunters.shape[0]):
             run_one(
-                b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs,
-                step0, n_steps, dt, record_every, tol,
+                b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
+                estimate, noise, step0, n_steps, dt, record_every, tol,
                 rec_hunters, rec_invader, rec_signals, stats, status,
             )  # fmt: skip
 
@@ -324,8 +404,41 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
 
 
 @_jit.part
-def _observe(step, hs, sig, tol, stats, status):
-    """Online metrics at a step point: separation, peak inputs, settling bookkeeping."""
+def _axpy(out, x, a, y):
+    """Out = x + a·y, elementwise, without temporaries (1-D or 2-D arrays)."""
+    fo = out.reshape(-1)
+    fx = x.reshape(-1)
+    fy = y.reshape(-1)
+    for j in range(fo.size):
+        fo[j] = fx[j] + a * fy[j]
+
+
+@_jit.part
+def _rk4_combine(x, sixth, k1, k2, k3, k4):
+    """X += (dt/6)(k1 + 2k2 + 2k3 + k4), in place."""
+    fx = x.reshape(-1)
+    f1 = k1.reshape(-1)
+    f2 = k2.reshape(-1)
+    f3 = k3.reshape(-1)
+    f4 = k4.reshape(-1)
+    for j in range(fx.size):
+        fx[j] += sixth * (f1[j] + 2.0 * f2[j] + 2.0 * f3[j] + f4[j])
+
+
+@_jit.part
+def _path(sixth, k1, k2, k3, k4, stats):
+    """Add this RK4 step's displacement of every hunter to the total path length [m]."""
+    total = 0.0
+    for i in range(k1.shape[0]):
+        dx = sixth * (k1[i, 0] + 2.0 * k2[i, 0] + 2.0 * k3[i, 0] + k4[i, 0])
+        dy = sixth * (k1[i, 1] + 2.0 * k2[i, 1] + 2.0 * k3[i, 1] + k4[i, 1])
+        total += math.hypot(dx, dy)
+    stats[3] += total
+
+
+@_jit.part
+def _observe(step, hs, sig, saturated, tol, stats, status):
+    """Online metrics at a step point: separation, peak inputs, settling and capture."""
     n = hs.shape[0]
     closest2 = stats[0] * stats[0]
     for i in range(n):
@@ -340,8 +453,16 @@ def _observe(step, hs, sig, tol, stats, status):
         stats[2] = max(stats[2], abs(sig[i, 6]))
         if not (abs(sig[i, 0]) < tol[0] and abs(sig[i, 1]) < tol[1]):
             settled = False
+    if saturated:
+        stats[4] += 1.0
     if not settled:
         status[3] = step
+        status[4] = -1
+    else:
+        if status[4] < 0:
+            status[4] = step
+        if status[5] < 0 and step - status[4] >= tol[2]:
+            status[5] = step
 
 
 @_jit.part
@@ -355,6 +476,7 @@ def _check(hs, p):
             return DIVERGED, i
         if math.hypot(p[0] - hs[i, 0], p[1] - hs[i, 1]) < MIN_RANGE:
             return ON_INVADER, i
-    if not (math.isfinite(p[0]) and math.isfinite(p[1])):
-        return DIVERGED, -1
+    for c in range(p.shape[0]):
+        if not math.isfinite(p[c]):
+            return DIVERGED, -1
     return OK, 0

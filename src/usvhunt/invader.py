@@ -7,27 +7,50 @@ given (ERRATA 8, 11). Three models:
 - :class:`ConstantVelocity` — V_p = (vx, vy);
 - :class:`SinusoidalVelocity` — each component ``mean + amplitude·sin(ω t + phase)``;
 - :class:`FunctionVelocity` — any Python function of time, sampled on the RK4 stage grid
-  (every dt/2) before the kernel runs and interpolated linearly in between.
+  (every dt/2) before the kernel runs and interpolated linearly in between;
+- :class:`EvasiveMotion` — not prescribed: a real underactuated vessel (eqs. (2)–(3), same
+  model as the hunters) with its own PID autopilot that flees from the hunters at a
+  limited speed (:func:`evasive_rates`).
 
 Each model packs itself into a flat parameter row; the matching compiled part evaluates it.
-All parts share the signature ``rates(t, p, hunters, params, dp, out)``: ``p`` is the
-invader state row (layout of :data:`usvhunt.engine.STATE`), ``hunters`` the hunters' states
-(unused by prescribed models, there for reactive ones), ``dp`` receives dp/dt, and ``out``
-receives ``[vx, vy, ax, ay, ψ]`` (earth velocity m/s, acceleration m/s², heading rad).
+All parts share the signature ``rates(t, p, hunters, params, vessel, dp, out)``: ``p`` is
+the invader state row (layout :data:`usvhunt.layout.STATE`), ``hunters`` the hunters' states
+(used by the evasive model), ``vessel`` the vessel parameter row, ``dp`` receives dp/dt, and
+``out`` receives ``[vx, vy, ax, ay, ψ]`` (velocity m/s and acceleration m/s² through the
+water, heading rad; the engine adds any ocean current).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import ConfigDict, Field
 
 from ._jit import part
-from .errors import ConfigError, check_finite
+from .autopilot import GAIN_PRESETS, PIDGains, pid_track
+from .errors import ConfigError, check_finite, check_positive
+from .vessel import vessel_rates
+
+TUNED_HEADING = GAIN_PRESETS["tuned"].heading
+
+
+@dataclass(frozen=True, kw_only=True)
+class PIDPair:
+    """Surge and heading PID gains of an evasive invader's own autopilot."""
+
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    surge: PIDGains = field(default_factory=lambda: PIDGains(kp=12.0, ki=0.7))
+    heading: PIDGains = field(default_factory=lambda: TUNED_HEADING)
+
+    def as_row(self) -> list[float]:
+        """``[k_pu, k_iu, k_du, k_pψ, k_iψ, k_dψ]``."""
+        s, h = self.surge, self.heading
+        return [s.kp, s.ki, s.kd, h.kp, h.ki, h.kd]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -85,8 +108,30 @@ class FunctionVelocity:
             raise ConfigError(f"function must be callable, got {self.function!r}")
 
 
+@dataclass(frozen=True, kw_only=True)
+class EvasiveMotion:
+    """A fleeing invader: an underactuated vessel steering away from the hunters.
+
+    ``strategy``: ``"nearest"`` flees along Σ_j (p_p − p_j)/|p_p − p_j|³ (away from the
+    nearest hunters, inverse-square weighted); ``"gap"`` heads for the bisector of the widest
+    angular gap between hunters as seen from the invader. ``max_speed`` [m/s] is its surge
+    reference; ``gains`` its own autopilot (PID, eqs. (22)–(23)).
+    """
+
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    kind: Literal["evasive"] = "evasive"
+    strategy: Literal["nearest", "gap"] = "gap"
+    max_speed: float = 0.3
+    gains: PIDPair = field(default_factory=lambda: PIDPair())
+
+    def __post_init__(self) -> None:
+        check_positive("max_speed", self.max_speed)
+
+
 VelocityModel = Annotated[
-    ConstantVelocity | SinusoidalVelocity | FunctionVelocity, Field(discriminator="kind")
+    ConstantVelocity | SinusoidalVelocity | FunctionVelocity | EvasiveMotion,
+    Field(discriminator="kind"),
 ]
 
 
@@ -113,7 +158,11 @@ class Invader:
     @property
     def model(self) -> str:
         """Name of the compiled part that evaluates this invader."""
-        return "sampled" if isinstance(self.velocity, FunctionVelocity) else "harmonic"
+        if isinstance(self.velocity, FunctionVelocity):
+            return "sampled"
+        if isinstance(self.velocity, EvasiveMotion):
+            return "evasive"
+        return "harmonic"
 
     def params(self, dt: float, n_steps: int) -> np.ndarray:
         """The flat parameter row of the compiled part (``dt``, ``n_steps`` for sampling)."""
@@ -125,12 +174,21 @@ class Invader:
             return np.array(
                 [heading, vel.vx, vel.ax, vel.wx, vel.phx, vel.vy, vel.ay, vel.wy, vel.phy]
             )
+        if isinstance(vel, EvasiveMotion):
+            strategy = 0.0 if vel.strategy == "nearest" else 1.0
+            return np.array([heading, strategy, vel.max_speed, *vel.gains.as_row()])
         return np.concatenate([[heading, 0.5 * dt], sample_velocity(vel, dt, n_steps).ravel()])
 
     def initial_state(self) -> np.ndarray:
-        """Invader state row ``[x, y, ψ, u, v, r, 0, 0]`` (body velocities unused here)."""
+        """Invader state row ``[x, y, ψ, u, v, r, 0, 0]``.
+
+        A prescribed invader uses only x, y. An evasive one starts at rest with heading
+        ``heading`` (0 if None).
+        """
         state = np.zeros(8)
         state[0], state[1] = self.x, self.y
+        if self.heading is not None:
+            state[2] = self.heading
         return state
 
 
@@ -155,7 +213,7 @@ def sample_velocity(model: FunctionVelocity, dt: float, n_steps: int) -> np.ndar
 
 
 @part
-def harmonic_rates(t, p, hunters, params, dp, out):
+def harmonic_rates(t, p, hunters, params, vessel, dp, out):
     """Constant or sinusoidal prescribed velocity; ``params`` from :meth:`Invader.params`."""
     phase_x = params[3] * t + params[4]
     phase_y = params[7] * t + params[8]
@@ -167,7 +225,7 @@ def harmonic_rates(t, p, hunters, params, dp, out):
 
 
 @part
-def sampled_rates(t, p, hunters, params, dp, out):
+def sampled_rates(t, p, hunters, params, vessel, dp, out):
     """Velocity table sampled every h = dt/2 (``params = [heading, h, v0x, v0y, v1x, …]``)."""
     h = params[1]
     n = (params.size - 2) // 2
@@ -192,3 +250,56 @@ def _prescribed(vx, vy, ax, ay, heading, dp, out):
     out[2] = ax
     out[3] = ay
     out[4] = math.atan2(vy, vx) if math.isnan(heading) else heading
+
+
+@part
+def _flee_direction(p, hunters, strategy):
+    xp, yp = p[0], p[1]
+    n = hunters.shape[0]
+    if strategy == 0.0:
+        fx = 0.0
+        fy = 0.0
+        for j in range(n):
+            dx = xp - hunters[j, 0]
+            dy = yp - hunters[j, 1]
+            d2 = dx * dx + dy * dy
+            w = 1.0 / (d2 * math.sqrt(d2))
+            fx += w * dx
+            fy += w * dy
+        return math.atan2(fy, fx)
+    theta = np.empty(n)
+    for j in range(n):
+        theta[j] = math.atan2(hunters[j, 1] - yp, hunters[j, 0] - xp)
+    theta.sort()
+    best = theta[0] + 2.0 * math.pi - theta[n - 1]
+    mid = theta[n - 1] + 0.5 * best
+    for j in range(n - 1):
+        gap = theta[j + 1] - theta[j]
+        if gap > best:
+            best = gap
+            mid = theta[j] + 0.5 * gap
+    return mid
+
+
+@part
+def evasive_rates(t, p, hunters, params, vessel, dp, out):
+    """An underactuated invader fleeing at ``params[2]`` m/s (see :class:`EvasiveMotion`).
+
+    ``params = [unused, strategy (0 nearest, 1 gap), max_speed, k_pu, k_iu, k_du, k_pψ,
+    k_iψ, k_dψ]``. Its autopilot is the hunters' PID (:func:`pid_track`).
+    """
+    psi, u, v, r = p[2], p[3], p[4], p[5]
+    course = _flee_direction(p, hunters, params[1])
+    tau1, tau3, e_u, e_psi = pid_track(p, params[2], 0.0, course, 0.0, params[3:9], vessel, False)
+    dx, dy, dpsi, du, dv, dr = vessel_rates(psi, u, v, r, tau1, tau3, vessel)
+    dp[0], dp[1], dp[2], dp[3], dp[4], dp[5], dp[6], dp[7] = dx, dy, dpsi, du, dv, dr, e_u, e_psi
+    c = math.cos(psi)
+    s = math.sin(psi)
+    # d/dt R(ψ)(u, v) = R(ψ)(u̇ − r v, v̇ + r u)
+    bx = du - r * v
+    by = dv + r * u
+    out[0] = dx
+    out[1] = dy
+    out[2] = c * bx - s * by
+    out[3] = s * bx + c * by
+    out[4] = psi

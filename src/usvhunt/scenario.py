@@ -23,11 +23,17 @@ import pydantic
 import tomli_w
 from pydantic import ConfigDict, Discriminator, Tag, TypeAdapter
 
+from .actuators import Limits
 from .autopilot import GAIN_PRESETS, AutopilotOptions, Gains, gains_preset
+from .current import Current
 from .disturbance import Disturbance
 from .engine import MIN_RANGE, KernelConfig
-from .errors import ConfigError, check_finite, check_positive
+from .errors import ConfigError, check_finite, check_nonnegative, check_positive
+from .estimation import Sensing
 from .invader import ConstantVelocity, FunctionVelocity, Invader, SinusoidalVelocity
+from .layout import ENV, SENSE
+from .ring import assign_slots, even_slots, slot_positions
+from .safety import Safety
 from .vessel import VesselParams
 
 #: ``gains`` in a file: a preset name or a table; chosen by the input's type, so an error
@@ -72,16 +78,21 @@ class Hunter:
 
 @dataclass(frozen=True, kw_only=True)
 class Settling:
-    """The settling criterion: max|e_l| < ``distance`` [m] and max|e_α| < ``bearing`` [rad]."""
+    """The settling criterion: max|e_l| < ``distance`` [m] and max|e_α| < ``bearing`` [rad].
+
+    The invader counts as *captured* once the criterion has held for ``hold`` [s].
+    """
 
     __pydantic_config__ = ConfigDict(extra="forbid")
 
     distance: float = 0.1
     bearing: float = 0.05
+    hold: float = 10.0
 
     def __post_init__(self) -> None:
         check_positive("distance", self.distance)
         check_positive("bearing", self.bearing)
+        check_nonnegative("hold", self.hold)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -93,6 +104,8 @@ class Scenario:
     (``"paper"``, ``"tuned"``) or :class:`Gains`; it is stored resolved. ``ring_rate`` ω
     [rad/s] rotates all slots, α_id(t) = α_id(0) + ω t (0: the paper's fixed ring).
     ``hunter_model`` ``"kinematic"`` replaces vessel and autopilot by ideal velocity tracking.
+    ``slot_assignment`` ``"optimal"`` matches hunters to slots by least total travel.
+    ``current``, ``limits``, ``safety`` and ``sensing`` are off by default.
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid", arbitrary_types_allowed=True)
@@ -112,6 +125,11 @@ class Scenario:
     ring_rate: float = 0.0
     hunter_model: Literal["dynamic", "kinematic"] = "dynamic"
     settling: Settling = field(default_factory=Settling)
+    slot_assignment: Literal["index", "optimal"] = "index"
+    current: Current = field(default_factory=Current)
+    limits: Limits = field(default_factory=Limits)
+    safety: Safety = field(default_factory=Safety)
+    sensing: Sensing = field(default_factory=Sensing)
 
     def __post_init__(self) -> None:
         if isinstance(self.gains, str):
@@ -138,6 +156,16 @@ class Scenario:
             raise ConfigError(
                 f"hunters[{missing[0]}].alpha_d: give alpha_d for every hunter or for none "
                 f"(none spaces them evenly)"
+            )
+        if self.sensing.kind == "kalman":
+            try:
+                self.sensing.every(self.dt)
+            except ConfigError as exc:
+                raise ConfigError(str(exc)) from None
+        if self.hunter_model == "kinematic" and (self.limits.active or self.current.active):
+            raise ConfigError(
+                "hunter_model: 'kinematic' (ideal tracking) has no actuators or hull to drift; "
+                "drop limits/current or use 'dynamic'"
             )
         for i, h in enumerate(self.hunters):
             dist = math.hypot(self.invader.x - h.x, self.invader.y - h.y)
@@ -166,29 +194,82 @@ class Scenario:
         return "custom"
 
     def slot_angles(self) -> np.ndarray:
-        """α_id(0) of every hunter [rad], shape (N,)."""
+        """α_id(0) of every slot, in hunter order before any assignment [rad], shape (N,)."""
         if self.hunters[0].alpha_d is not None:
             return np.array([h.alpha_d for h in self.hunters], dtype=float)
-        n = self.n_hunters
-        return self.ring_phase + 2.0 * math.pi * np.arange(n) / n
+        return even_slots(self.n_hunters, self.ring_phase)
+
+    def assigned_slots(self) -> np.ndarray:
+        """α_id(0) each hunter actually takes: by index, or by least total travel."""
+        angles = self.slot_angles()
+        if self.slot_assignment == "index":
+            return angles
+        radii = np.array([h.l_d for h in self.hunters])
+        starts = np.array([[h.x, h.y] for h in self.hunters])
+        slots = slot_positions((self.invader.x, self.invader.y), radii, angles)
+        return angles[assign_slots(starts, slots)]
+
+    def env_row(self) -> np.ndarray:
+        """The kernels' environment row (layout.ENV): current, limits, safety, sensing."""
+        row = np.zeros(len(ENV))
+        row[:SENSE] = [*self.current.as_row(), *self.limits.as_row(), *self.safety.as_row()]
+        if self.sensing.kind == "kalman":
+            row[SENSE : SENSE + 3] = [
+                self.sensing.every(self.dt), self.sensing.noise, self.sensing.process_noise,
+            ]  # fmt: skip
+        return row
 
     def kernel_config(self) -> KernelConfig:
         """Which compiled parts this scenario needs."""
+        current = "none"
+        if self.current.active:
+            current = "compensated" if self.current.compensate else "drift"
         return KernelConfig(
             hunter_model=self.hunter_model,
             invader_model=self.invader.model,
             disturbance="multisine" if self.disturbance.active else "none",
             autopilot=self.autopilot,
+            current=current,
+            limits="saturate" if self.limits.active else "none",
+            safety="barrier" if self.safety.active else "none",
+            sensing=self.sensing.kind,
         )
 
     def with_gains(self, gains: Gains | str) -> Scenario:
         """A copy with other gains (preset name or :class:`Gains`)."""
         return replace(self, gains=gains)
 
+    def with_autopilot(self, kind: str) -> Scenario:
+        """A copy with the ``"pid"`` or ``"model"`` autopilot."""
+        if kind not in ("pid", "model"):
+            raise ConfigError(f"autopilot: unknown kind {kind!r}; choose 'pid' or 'model'")
+        return replace(self, autopilot=replace(self.autopilot, kind=kind))
+
+    @property
+    def features(self) -> tuple[str, ...]:
+        """Names of the beyond-the-paper options this scenario switches on."""
+        out = []
+        if self.invader.model == "evasive":
+            out.append("evasive")
+        if self.sensing.kind != "truth":
+            out.append("sensing")
+        if self.limits.active:
+            out.append("limits")
+        if self.current.active:
+            out.append("current")
+        if self.safety.active:
+            out.append("safety")
+        if self.slot_assignment != "index" or self.n_hunters > 3:
+            out.append("ring")
+        return tuple(out)
+
 
 _ADAPTER = TypeAdapter(Scenario)
 #: pydantic puts the chosen union branch into error locations; users never wrote these.
-_UNION_TAGS = {"velocity": {"constant", "sinusoidal", "function"}, "gains": {"table", "preset"}}
+_UNION_TAGS = {
+    "velocity": {"constant", "sinusoidal", "function", "evasive"},
+    "gains": {"table", "preset"},
+}
 
 
 def _format_loc(loc: tuple) -> str:

@@ -23,8 +23,10 @@ import numba
 import numpy as np
 
 from . import engine
-from .engine import INVADER_RECORD, SIGNALS, STATE, STATUS, KernelConfig, build_kernel
+from .engine import KernelConfig, build_kernel
 from .errors import ConfigError, SimulationDiverged
+from .estimation import initial_estimate
+from .layout import INVADER_RECORD, SIGNALS, STATE, STATS, STATUS
 from .output import atomic_path
 from .scenario import Scenario, scenario_to_toml
 
@@ -57,6 +59,9 @@ class BatchArrays:
     invader_par: np.ndarray
     disturbance: np.ndarray
     inputs: np.ndarray
+    env: np.ndarray
+    estimate: np.ndarray
+    noise: np.ndarray
 
     @property
     def batch(self) -> int:
@@ -69,11 +74,15 @@ class BatchArrays:
 
 
 def scenario_arrays(
-    scenario: Scenario, *, disturbance_rng: np.random.Generator | None = None
+    scenario: Scenario,
+    *,
+    disturbance_rng: np.random.Generator | None = None,
+    sensing_rng: np.random.Generator | None = None,
 ) -> BatchArrays:
     """The kernel inputs of one scenario, with a leading batch axis of 1.
 
-    The disturbance is drawn from ``disturbance_rng``, by default from the scenario's seed.
+    The disturbance is drawn from ``disturbance_rng``, by default from the scenario's seed,
+    and the sensing noise from ``sensing_rng``, by default from the sensing seed.
     """
     n = scenario.n_hunters
     dist = (
@@ -81,7 +90,7 @@ def scenario_arrays(
         if scenario.disturbance.active
         else np.zeros((n, 4, 0, 3))
     )
-    slots = np.stack([[h.l_d for h in scenario.hunters], scenario.slot_angles()], axis=-1)
+    slots = np.stack([[h.l_d for h in scenario.hunters], scenario.assigned_slots()], axis=-1)
     return BatchArrays(
         hunters=np.stack([h.initial_state() for h in scenario.hunters])[None],
         invader=scenario.invader.initial_state()[None],
@@ -92,6 +101,13 @@ def scenario_arrays(
         invader_par=scenario.invader.params(scenario.dt, scenario.n_steps)[None],
         disturbance=dist[None],
         inputs=np.zeros((1, n, engine.N_INPUTS)),
+        env=scenario.env_row()[None],
+        estimate=initial_estimate()[None],
+        noise=(
+            scenario.sensing.draw_noise(scenario.n_steps, scenario.dt, sensing_rng)
+            if scenario.sensing.kind == "kalman"
+            else np.zeros((1, 2))
+        )[None],
     )
 
 
@@ -146,7 +162,7 @@ def run_batch(
     dt: float,
     n_steps: int,
     record_every: int | None = 1,
-    tol: tuple[float, float] = (0.1, 0.05),
+    tol: tuple[float, float, float] = (0.1, 0.05, 0.0),
     parallel: bool = False,
     threads: int | None = None,
 ) -> BatchOutput:
@@ -154,6 +170,7 @@ def run_batch(
 
     ``record_every=None`` records only the first and the last sample (metrics only, no
     trajectories kept). ``parallel`` spreads scenarios over ``threads`` numba threads.
+    ``tol`` is (max|e_l| [m], max|e_α| [rad], capture hold [s]).
     """
     kern = build_kernel(config)
     work = arrays.copy()
@@ -164,14 +181,15 @@ def run_batch(
     rec_h = np.full((r, b, n, len(STATE)), np.nan)
     rec_p = np.full((r, b, len(INVADER_RECORD)), np.nan)
     rec_s = np.full((r, b, n, len(SIGNALS)), np.nan)
-    stats = np.zeros((b, 3))
+    stats = np.zeros((b, len(STATS)))
     stats[:, 0] = np.inf
     status = np.zeros((b, len(STATUS)), dtype=np.int64)
-    status[:, 3] = -1
+    status[:, 3:] = -1
+    tol_row = np.array([tol[0], tol[1], round(tol[2] / dt)], dtype=float)
     args = (
         work.hunters, work.invader, work.vessel, work.slots, work.law, work.gains,
-        work.invader_par, work.disturbance, work.inputs,
-        0, int(n_steps), float(dt), int(every), np.array(tol, dtype=float),
+        work.invader_par, work.disturbance, work.inputs, work.env, work.estimate, work.noise,
+        0, int(n_steps), float(dt), int(every), tol_row,
         rec_h, rec_p, rec_s, stats, status,
     )  # fmt: skip
     if parallel:
@@ -205,9 +223,11 @@ class SimulationResult:
     ``time`` (T,) s; ``hunters`` (T, N, 8) in :data:`~usvhunt.engine.STATE` order;
     ``invader`` (T, 5) in :data:`~usvhunt.engine.INVADER_RECORD` order
     ``[x, y, ψ, vx, vy]``; ``signals`` (T, N, 7) in :data:`~usvhunt.engine.SIGNALS` order.
-    ``min_separation`` [m], ``peak_tau1`` [N], ``peak_tau3`` [N·m] are taken over every
-    RK4 step; ``last_unsettled_step`` is the last step at which the settling criterion
-    failed (−1: never).
+    ``min_separation`` [m], ``peak_tau1`` [N], ``peak_tau3`` [N·m], ``path_length`` [m]
+    (all hunters) and ``saturated_steps`` are taken over every RK4 step;
+    ``last_unsettled_step`` is the last step at which the settling criterion failed (−1:
+    never) and ``capture_step`` the step at which it had held for the capture hold time
+    (−1: not captured).
     """
 
     scenario: Scenario
@@ -219,6 +239,9 @@ class SimulationResult:
     peak_tau1: float
     peak_tau3: float
     last_unsettled_step: int
+    path_length: float = 0.0
+    saturated_steps: int = 0
+    capture_step: int = -1
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def state(self, name: str) -> np.ndarray:
@@ -293,6 +316,34 @@ class SimulationResult:
             frame.to_csv(tmp, index=False)
 
 
+def scenario_rhs(scenario: Scenario):
+    """The closed loop of one scenario as ``f(t, y)`` for ODE solvers, and its ``y0``.
+
+    ``y`` is the flat state ``[hunters (N, 8) row-major, invader (8)]``. The compiled
+    right-hand side is used as is, so an independent integrator (scipy's ``solve_ivp``)
+    checks the RK4 kernel. Sensing by Kalman filter is discrete-time and not supported here.
+    """
+    if scenario.sensing.kind != "truth":
+        raise ConfigError("sensing: a Kalman-filtered scenario has no continuous right-hand side")
+    kern = build_kernel(scenario.kernel_config())
+    a = scenario_arrays(scenario)
+    n = scenario.n_hunters
+    args = (
+        a.vessel[0], a.slots[0], a.law[0], a.gains[0], a.invader_par[0], a.disturbance[0],
+        a.inputs[0], a.env[0], a.estimate[0],
+    )  # fmt: skip
+    scratch = (np.empty((n, len(SIGNALS))), np.empty(5), np.empty((n, 2)))
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        hs = np.ascontiguousarray(y[: 8 * n].reshape(n, 8))
+        p = np.ascontiguousarray(y[8 * n :])
+        dh, dp = np.empty_like(hs), np.empty_like(p)
+        kern.deriv(float(t), hs, p, *args, dh, dp, *scratch)
+        return np.concatenate([dh.ravel(), dp])
+
+    return rhs, np.concatenate([a.hunters[0].ravel(), a.invader[0]])
+
+
 def _scenario_text(scenario: Scenario) -> str:
     try:
         return scenario_to_toml(scenario)
@@ -313,7 +364,7 @@ def simulate(scenario: Scenario, *, record_every: int | None = None) -> Simulati
         dt=scenario.dt,
         n_steps=scenario.n_steps,
         record_every=every,
-        tol=(scenario.settling.distance, scenario.settling.bearing),
+        tol=(scenario.settling.distance, scenario.settling.bearing, scenario.settling.hold),
     )
     reason = failure_reason(out.status[0], scenario.dt)
     if reason is not None:
@@ -334,4 +385,7 @@ def simulate(scenario: Scenario, *, record_every: int | None = None) -> Simulati
         peak_tau1=float(out.stats[0, 1]),
         peak_tau3=float(out.stats[0, 2]),
         last_unsettled_step=int(out.status[0, 3]),
+        path_length=float(out.stats[0, 3]),
+        saturated_steps=int(out.stats[0, 4]),
+        capture_step=int(out.status[0, 5]),
     )

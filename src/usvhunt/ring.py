@@ -1,0 +1,66 @@
+"""The ring: evenly spaced slots, random starting placements, and slot assignment.
+
+Slots are (l_id, α_id): hunter i belongs at p_p − l_id (cos α_id, sin α_id). By default
+hunter i takes slot i; :func:`assign_slots` instead matches hunters to slots so that the
+total straight-line distance from each hunter's start to its slot is minimal (the linear
+assignment problem, solved exactly by scipy's ``linear_sum_assignment``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from .errors import ConfigError, check_positive
+
+
+def even_slots(n: int, phase: float = 0.0) -> np.ndarray:
+    """α_id = phase + 2πi/N for i = 0 … N−1, shape (N,) [rad]."""
+    if n < 1:
+        raise ConfigError(f"hunters: at least one hunter is required, got {n}")
+    return phase + 2.0 * math.pi * np.arange(n) / n
+
+
+def slot_positions(
+    invader_xy: tuple[float, float], radii: np.ndarray, angles: np.ndarray
+) -> np.ndarray:
+    """Earth positions of the slots around the invader, shape (N, 2) [m]."""
+    xp, yp = invader_xy
+    return np.stack([xp - radii * np.cos(angles), yp - radii * np.sin(angles)], axis=-1)
+
+
+def assign_slots(starts: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """Permutation ``perm`` minimising Σ_i |starts[i] − slots[perm[i]]|.
+
+    ``starts`` and ``slots`` are (N, 2) positions [m]; hunter i then takes slot perm[i].
+    """
+    cost = np.linalg.norm(starts[:, None, :] - slots[None, :, :], axis=-1)
+    rows, cols = linear_sum_assignment(cost)
+    perm = np.empty_like(cols)
+    perm[rows] = cols
+    return perm
+
+
+def random_starts(
+    n: int,
+    rng: np.random.Generator,
+    *,
+    center: tuple[float, float] = (0.0, 0.0),
+    r_min: float = 4.0,
+    r_max: float = 15.0,
+) -> np.ndarray:
+    """Random hunter starts in an annulus around ``center``: (N, 3) of x, y [m], ψ [rad].
+
+    Radius uniform in [r_min, r_max], polar angle and heading uniform on the circle.
+    """
+    check_positive("r_min", r_min)
+    if r_max < r_min:
+        raise ConfigError(f"r_max ({r_max!r}) must be >= r_min ({r_min!r})")
+    radius = rng.uniform(r_min, r_max, n)
+    theta = rng.uniform(-math.pi, math.pi, n)
+    psi = rng.uniform(-math.pi, math.pi, n)
+    return np.stack(
+        [center[0] + radius * np.cos(theta), center[1] + radius * np.sin(theta), psi], axis=-1
+    )

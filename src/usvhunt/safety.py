@@ -1,0 +1,86 @@
+"""Collision avoidance between hunters: a control-barrier-function filter on V_id.
+
+For every pair (i, j) the barrier h_ij = |p_i − p_j|² − D² must stay ≥ 0 (D the safety
+radius). Hunter i keeps its share of ḣ_ij ≥ −γ h_ij (Ames et al., *Control Barrier
+Functions: Theory and Applications*, ECC 2019), taking the other hunter's current ground
+velocity v_j as given:
+
+    2 (p_i − p_j) · (v_i − v_j) ≥ −γ h_ij.
+
+The desired velocity V_id is projected onto each violated half-plane in turn (the exact
+minimum-change solution when one constraint is active, a conservative approximation when
+several are). The filter acts on the *desired* velocity; the underactuated vessel follows
+it with a lag, so the filter uses an inflated radius D·(1 + margin) to keep the actual
+separation above D.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pydantic import ConfigDict
+
+from ._jit import part
+from .errors import check_nonnegative, check_positive
+from .layout import SAFETY
+
+
+@dataclass(frozen=True, kw_only=True)
+class Safety:
+    """Safety radius ``radius`` [m] (None: no filter), decay rate ``gamma`` [1/s] of the
+    barrier condition, and the relative ``margin`` added to the radius inside the filter.
+    """
+
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    radius: float | None = None
+    gamma: float = 0.5
+    margin: float = 0.3
+
+    def __post_init__(self) -> None:
+        if self.radius is not None:
+            check_positive("radius", self.radius)
+        check_positive("gamma", self.gamma)
+        check_nonnegative("margin", self.margin)
+
+    @property
+    def active(self) -> bool:
+        """True when a safety radius is set."""
+        return self.radius is not None
+
+    def as_row(self) -> list[float]:
+        """``[effective radius D(1 + margin), γ]`` (0 radius when inactive)."""
+        radius = 0.0 if self.radius is None else self.radius * (1.0 + self.margin)
+        return [radius, self.gamma]
+
+
+@part
+def no_safety(i, hs, vgx, vgy, vdx, vdy, env):
+    """No filter: the desired velocity passes unchanged."""
+    return vdx, vdy
+
+
+@part
+def barrier_filter(i, hs, vgx, vgy, vdx, vdy, env):
+    """Project hunter i's desired ground velocity (vdx, vdy) onto the CBF half-planes.
+
+    ``hs`` (N, 8) all hunters' states; ``vgx, vgy`` (N,) their current ground velocities;
+    ``env`` the environment row (fields ``safety_radius``, ``safety_gamma``).
+    """
+    radius, gamma = env[SAFETY], env[SAFETY + 1]
+    xi, yi = hs[i, 0], hs[i, 1]
+    for j in range(hs.shape[0]):
+        if j == i:
+            continue
+        ax = 2.0 * (xi - hs[j, 0])
+        ay = 2.0 * (yi - hs[j, 1])
+        h = 0.25 * (ax * ax + ay * ay) - radius * radius
+        bound = ax * vgx[j] + ay * vgy[j] - gamma * h
+        lhs = ax * vdx + ay * vdy
+        if lhs < bound:
+            norm2 = ax * ax + ay * ay
+            if norm2 > 0.0:
+                step = (bound - lhs) / norm2
+                vdx += step * ax
+                vdy += step * ay
+    return vdx, vdy
