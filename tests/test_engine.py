@@ -16,39 +16,53 @@ from usvhunt.engine import KernelConfig, build_kernel
 
 PROBE = textwrap.dedent(
     """
-    import json, time, usvhunt
+    import json, sys, usvhunt
     from usvhunt._jit import source_digest
     from usvhunt.engine import build_kernel
-    t0 = time.perf_counter()
-    sc = usvhunt.get_scenario("paper-constant")
-    usvhunt.simulate(sc)
-    kern = build_kernel(sc.kernel_config())
-    stats = kern.run_serial.stats
-    print(json.dumps({"hits": sum(stats.cache_hits.values()),
-                      "misses": sum(stats.cache_misses.values()),
-                      "seconds": time.perf_counter() - t0, "digest": source_digest()}))
+    out = {"digest": source_digest()}
+    for name in sys.argv[1:]:
+        sc = usvhunt.get_scenario(name).with_gains("tuned")
+        m = usvhunt.simulate(sc).metrics()
+        stats = build_kernel(sc.kernel_config()).run_serial.stats
+        out[name] = {"hits": sum(stats.cache_hits.values()),
+                     "misses": sum(stats.cache_misses.values()),
+                     "settling": m["settling_time_s"],
+                     "errors": m["final_distance_error_m"]}
+    print(json.dumps(out))
     """
 )
 
 
 @pytest.mark.slow
-def test_compiled_kernel_is_served_from_the_disk_cache(tmp_path):
-    """A second process loads the composed kernel from numba's cache instead of compiling.
+def test_disk_cache_serves_each_configuration_its_own_kernel(tmp_path):
+    """Kernels compiled by separate processes load from the cache, each the right one.
 
-    Closures over compiled parts would otherwise miss the cache in every new process
-    (numba keys them on a random per-process id); see usvhunt/_jit.py.
+    Closures over compiled parts would miss the cache in every new process (numba keys
+    them on a random per-process id), and two variants of one closure compiled in different
+    processes would share symbol names, so a process loading both ran the first for the
+    second (numba/numba#10486). See usvhunt/_jit.py.
     """
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    runs = []
-    for _ in range(2):
+
+    def run(*names):
         proc = subprocess.run(
-            [sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, check=True
-        )
-        runs.append(json.loads(proc.stdout))
-    # An edit to the package between the two processes rightly invalidates the cache.
-    assert runs[0]["digest"] == runs[1]["digest"], "package source changed during the test"
-    assert runs[0]["misses"] == 1 and runs[0]["hits"] == 0
-    assert runs[1]["hits"] == 1 and runs[1]["misses"] == 0
+            [sys.executable, "-c", PROBE, *names],
+            env=env, capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        return json.loads(proc.stdout)
+
+    first = run("paper-sinusoidal")
+    second = run("paper-disturbed")
+    both = run("paper-sinusoidal", "paper-disturbed")
+    # An edit to the package between the processes rightly invalidates the cache.
+    assert first["digest"] == second["digest"] == both["digest"], "package changed mid-test"
+    assert first["paper-sinusoidal"]["misses"] == 1
+    assert second["paper-disturbed"]["misses"] == 1
+    for name, alone in (("paper-sinusoidal", first), ("paper-disturbed", second)):
+        assert both[name]["hits"] == 1 and both[name]["misses"] == 0
+        assert both[name]["settling"] == alone[name]["settling"]
+        assert both[name]["errors"] == alone[name]["errors"]
+    assert first["paper-sinusoidal"]["settling"] != second["paper-disturbed"]["settling"]
     assert any(tmp_path.rglob("*.nbi"))
 
 
@@ -70,7 +84,7 @@ def test_disturbance_is_bounded(t, seed):
     params = d.sample(2)
     bound = d.amplitudes()
     for i in range(2):
-        values = np.array(multisine_disturbance(t, params[i]))
+        values = np.array(multisine_disturbance(t, params, i))
         assert np.all(np.abs(values) <= bound + 1e-15)
 
 
@@ -80,7 +94,7 @@ def test_disturbance_forms_and_seeds():
     assert not np.array_equal(d.sample(3), Disturbance(u=0.3, psi=0.05, seed=5).sample(3))
     const = Disturbance(u=0.3, v=0.2, form="constant", seed=1).sample(2)
     for i in range(2):
-        u, v, r, psi = multisine_disturbance(12.3, const[i])
+        u, v, r, psi = multisine_disturbance(12.3, const, i)
         assert math.isclose(abs(u), 0.3) and math.isclose(abs(v), 0.2) and r == psi == 0.0
     with pytest.raises(usvhunt.ConfigError, match="omega_max"):
         Disturbance(omega_min=2.0, omega_max=1.0)

@@ -37,6 +37,21 @@ def source_digest() -> str:
     return h.hexdigest()
 
 
+def _rename(fn: Callable, key: str) -> Callable:
+    """Make the function's name unique to ``key`` before numba sees it.
+
+    numba derives compiled symbol names from the qualified name; two variants of one
+    factory closure compiled in different processes would otherwise share symbols, and a
+    process that loads both from the cache would run the first for the second
+    (numba/numba#10486, reproduced here with paper-sinusoidal / paper-disturbed).
+    """
+    if key:
+        tag = "".join(ch if ch.isalnum() else "_" for ch in key)
+        fn.__name__ = f"{fn.__name__}__{tag}"
+        fn.__qualname__ = f"{fn.__qualname__}__{tag}"
+    return fn
+
+
 def _stabilise(dispatcher: Any, fn: Callable, key: str) -> Any:
     name = f"{source_digest()}:{fn.__module__}.{fn.__qualname__}:{key}"
     try:
@@ -51,6 +66,7 @@ def part(fn: Callable, *, key: str = "") -> Any:
 
     Factories that build several variants of one closure pass a ``key`` naming the variant.
     """
+    fn = _rename(fn, key)
     return _stabilise(numba.njit(cache=False, error_model="numpy")(fn), fn, key)
 
 
@@ -59,5 +75,6 @@ def kernel(fn: Callable, *, key: str, parallel: bool = False) -> Any:
 
     ``key`` must name every build-time option captured by the closure.
     """
+    fn = _rename(fn, key)
     disp = numba.njit(cache=True, parallel=parallel, error_model="numpy")(fn)
     return _stabilise(disp, fn, key)

@@ -51,8 +51,10 @@ class PIDGains:
 
 @dataclass(frozen=True, kw_only=True)
 class ModelGains:
-    """Gains of the model-based autopilot: surge error rate ``k_u`` [1/s], heading
-    natural frequency ``omega`` [rad/s] and damping ``zeta``.
+    """Gains of the model-based autopilot.
+
+    ``k_u`` [1/s] is the surge error decay rate, ``omega`` [rad/s] and ``zeta`` the natural
+    frequency and damping of the heading error.
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid")
@@ -172,15 +174,14 @@ def gains_preset(name: str) -> Gains:
 
 
 @part
-def pid_track(h, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel, on_error):
+def pid_track(psi, u, v, r, z_u, z_psi, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel, on_error):
     """The PID law of eqs. (22)–(23), negative feedback, for given references.
 
-    ``h`` is one hunter's state ``[x, y, ψ, u, v, r, z_u, z_ψ]``; ``u_ref`` [m/s] and
+    (ψ, u, v, r, z_u, z_ψ) is one vehicle's state (z: integrator states); ``u_ref`` [m/s] and
     ``psi_ref`` [rad] the references with time derivatives ``du_ref``, ``dpsi_ref`` (used only
     when ``on_error``: derivative on the error rather than on the measurement).
     Returns ``(τ1, τ3, e_u, e_ψ)``, the last two being the integrators' rates.
     """
-    psi, u, v, r, z_u, z_psi = h[2], h[3], h[4], h[5], h[6], h[7]
     e_u = u_ref - u
     e_psi = wrap_angle(psi_ref - psi)
     m11, m22, d11 = vessel[0], vessel[1], vessel[3]
@@ -195,7 +196,7 @@ def pid_track(h, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel, on_error):
 
 
 @part
-def model_track(h, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel):
+def model_track(psi, u, v, r, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel):
     """Model-based autopilot: feedback linearisation of the surge and yaw rows of eq. (2).
 
     Cancelling the model's coupling and damping terms,
@@ -206,11 +207,10 @@ def model_track(h, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel):
 
     (ψ̈_ref is not fed forward). Returns ``(τ1, τ3, e_u, e_ψ)`` like :func:`pid_track`.
     """
-    u, v, r = h[3], h[4], h[5]
     m11, m22, m33, d11, d33 = vessel[0], vessel[1], vessel[2], vessel[3], vessel[5]
     k_u, omega, zeta = gains[6], gains[7], gains[8]
     e_u = u_ref - u
-    e_psi = wrap_angle(psi_ref - h[2])
+    e_psi = wrap_angle(psi_ref - psi)
     tau1 = m11 * (du_ref + k_u * e_u) - m22 * v * r + d11 * u
     tau3 = m33 * (omega * omega * e_psi + 2.0 * zeta * omega * (dpsi_ref - r))
     tau3 += (m22 - m11) * u * v + d33 * r
@@ -221,8 +221,9 @@ def make_autopilot(options: AutopilotOptions):
     """Compile the autopilot that follows a desired earth velocity, for ``options``.
 
     The returned part has the signature
-    ``autopilot(h, vdx, vdy, adx, ady, gains, vessel) -> (τ1, τ3, e_u, e_ψ, u_id, v_id, ψ_id)``
-    with ``h`` one hunter's state, (vdx, vdy) the desired velocity through the water and
+    ``autopilot(ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, gains, vessel)
+    -> (τ1, τ3, e_u, e_ψ, u_id, v_id, ψ_id)`` with (ψ, …, z_ψ) one hunter's state,
+    (vdx, vdy) the desired velocity through the water and
     (adx, ady) its time derivative, ``gains`` :meth:`Gains.as_array` and ``vessel``
     :meth:`VesselParams.as_array`. It forms the surge and heading references (with their
     exact derivatives) and calls :func:`pid_track` or :func:`model_track`.
@@ -231,8 +232,7 @@ def make_autopilot(options: AutopilotOptions):
     on_error = options.derivative == "error"
     model = options.kind == "model"
 
-    def autopilot(h, vdx, vdy, adx, ady, gains, vessel):
-        psi, r = h[2], h[5]
+    def autopilot(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel):
         c = math.cos(psi)
         s = math.sin(psi)
         u_d = vdx * c + vdy * s
@@ -248,14 +248,13 @@ def make_autopilot(options: AutopilotOptions):
             du_ref = adx * c + ady * s + r * v_d
         dpsi_d = (vdx * ady - vdy * adx) / speed2 if speed2 > 0.0 else 0.0
         if model:
-            tau1, tau3, e_u, e_psi = model_track(h, u_ref, du_ref, psi_d, dpsi_d, gains, vessel)
+            tau1, tau3, e_u, e_psi = model_track(
+                psi, u, v, r, u_ref, du_ref, psi_d, dpsi_d, gains, vessel
+            )
         else:
             tau1, tau3, e_u, e_psi = pid_track(
-                h, u_ref, du_ref, psi_d, dpsi_d, gains, vessel, on_error
+                psi, u, v, r, z_u, z_psi, u_ref, du_ref, psi_d, dpsi_d, gains, vessel, on_error
             )
         return tau1, tau3, e_u, e_psi, u_d, v_d, psi_d
 
-    autopilot.__qualname__ = (
-        f"autopilot_{options.kind}_{options.surge_reference}_{options.derivative}"
-    )
-    return part(autopilot)
+    return part(autopilot, key=f"{options.kind}-{options.surge_reference}-{options.derivative}")

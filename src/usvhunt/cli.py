@@ -25,11 +25,18 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_show(args: argparse.Namespace) -> int:
+def _chosen(args: argparse.Namespace):
+    """The scenario named on the command line, with --gains / --autopilot applied."""
     sc = get_scenario(args.scenario)
-    if args.gains:
+    if getattr(args, "gains", None):
         sc = sc.with_gains(args.gains)
-    sys.stdout.write(scenario_to_toml(sc))
+    if getattr(args, "autopilot", None):
+        sc = sc.with_autopilot(args.autopilot)
+    return sc
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    sys.stdout.write(scenario_to_toml(_chosen(args)))
     return 0
 
 
@@ -38,9 +45,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .output import write_json
     from .simulation import simulate
 
-    sc = get_scenario(args.scenario)
-    if args.gains:
-        sc = sc.with_gains(args.gains)
+    sc = _chosen(args)
     result = simulate(sc)
     metrics = result.metrics()
     out = Path(args.out)
@@ -81,14 +86,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_list)
 
     gains_help = f"gain preset: {' | '.join(GAIN_PRESETS)} (default: the scenario's)"
+    autopilot_help = "inner loop: the paper's PID or the model-based one (default: scenario's)"
     p = sub.add_parser("show", help="print a scenario as TOML (runs unchanged with `run`)")
     p.add_argument("scenario", help="built-in name or TOML file")
     p.add_argument("--gains", choices=sorted(GAIN_PRESETS), help=gains_help)
+    p.add_argument("--autopilot", choices=("pid", "model"), help=autopilot_help)
     p.set_defaults(func=_cmd_show)
 
     p = sub.add_parser("run", help="simulate one scenario; write metrics.json and figures")
     p.add_argument("scenario", help="built-in name or TOML file")
     p.add_argument("--gains", choices=sorted(GAIN_PRESETS), help=gains_help)
+    p.add_argument("--autopilot", choices=("pid", "model"), help=autopilot_help)
     p.add_argument("--out", default="results", help="output directory (default: results)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--netcdf", action="store_true", help="also write trajectory.nc")

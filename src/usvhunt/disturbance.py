@@ -93,20 +93,20 @@ class Disturbance:
 
 
 @part
-def no_disturbance(t, d):
+def no_disturbance(t, d, i):
     """The calm-water part: all four disturbance rates are zero."""
     return 0.0, 0.0, 0.0, 0.0
 
 
 @part
-def _channel(t, d, c):
+def _channel(t, d, i, c):
     total = 0.0
-    for m in range(d.shape[1]):
-        total += d[c, m, 0] * math.sin(d[c, m, 1] * t + d[c, m, 2])
+    for m in range(d.shape[2]):
+        total += d[i, c, m, 0] * math.sin(d[i, c, m, 1] * t + d[i, c, m, 2])
     return total
 
 
 @part
-def multisine_disturbance(t, d):
-    """(d_u, d_v, d_r, d_ψ) at time t from one hunter's parameters ``d`` (4, M, 3)."""
-    return _channel(t, d, 0), _channel(t, d, 1), _channel(t, d, 2), _channel(t, d, 3)
+def multisine_disturbance(t, d, i):
+    """(d_u, d_v, d_r, d_ψ) of hunter i at time t; ``d`` (N, 4, M, 3) from :meth:`sample`."""
+    return _channel(t, d, i, 0), _channel(t, d, i, 1), _channel(t, d, i, 2), _channel(t, d, i, 3)

@@ -65,7 +65,7 @@ from .autopilot import AutopilotOptions, make_autopilot, pid_track
 from .current import no_current, uniform_current
 from .disturbance import multisine_disturbance, no_disturbance
 from .estimation import estimated_invader, kalman_fix, no_fix, true_invader
-from .geometry import body_to_earth, range_bearing
+from .geometry import body_to_earth, range_bearing, wrap_angle
 from .hunting_law import desired_velocity, hunting_errors
 from .invader import evasive_rates, harmonic_rates, sampled_rates
 from .layout import (
@@ -94,6 +94,8 @@ DIVERGENCE_BOUND = 1.0e3
 #: A hunter closer than this (m) to the invader makes the bearing undefined (ERRATA 3).
 MIN_RANGE = 1.0e-9
 N_STATE, N_SIGNALS, N_INPUTS, N_ENV = len(STATE), len(SIGNALS), 2, len(ENV)
+#: Heading alignment rate of kinematic (ideal-tracking) hunters, 1/s.
+KINEMATIC_TURN_RATE = 10.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -162,8 +164,8 @@ def _law_control(options: AutopilotOptions):
     """The paper's inner loop: the autopilot tracks the hunting law's desired velocity."""
     autopilot = make_autopilot(options)
 
-    def control(h, vdx, vdy, adx, ady, gains, vessel, inputs):
-        return autopilot(h, vdx, vdy, adx, ady, gains, vessel)
+    def control(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
+        return autopilot(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel)
 
     key = f"law-{options.kind}-{options.surge_reference}-{options.derivative}"
     return _jit.part(control, key=key)
@@ -172,9 +174,12 @@ def _law_control(options: AutopilotOptions):
 def _reference_control(options: AutopilotOptions):
     """PID tracking of external surge and heading references ``inputs = (u_ref, ψ_ref)``."""
 
-    def control(h, vdx, vdy, adx, ady, gains, vessel, inputs):
-        tau1, tau3, e_u, e_psi = pid_track(h, inputs[0], 0.0, inputs[1], 0.0, gains, vessel, False)
-        return tau1, tau3, e_u, e_psi, inputs[0], 0.0, inputs[1]
+    def control(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
+        u_ref, psi_ref = inputs[i, 0], inputs[i, 1]
+        tau1, tau3, e_u, e_psi = pid_track(
+            psi, u, v, r, z_u, z_psi, u_ref, 0.0, psi_ref, 0.0, gains, vessel, False
+        )
+        return tau1, tau3, e_u, e_psi, u_ref, 0.0, psi_ref
 
     return _jit.part(control, key="references")
 
@@ -182,12 +187,12 @@ def _reference_control(options: AutopilotOptions):
 def _force_control(options: AutopilotOptions):
     """External surge force and yaw moment ``inputs = (τ1, τ3)``; integrators stay at 0."""
 
-    def control(h, vdx, vdy, adx, ady, gains, vessel, inputs):
-        c = math.cos(h[2])
-        s = math.sin(h[2])
+    def control(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
+        c = math.cos(psi)
+        s = math.sin(psi)
         u_d = vdx * c + vdy * s
         v_d = -vdx * s + vdy * c
-        return inputs[0], inputs[1], 0.0, 0.0, u_d, v_d, math.atan2(vdy, vdx)
+        return inputs[i, 0], inputs[i, 1], 0.0, 0.0, u_d, v_d, math.atan2(vdy, vdx)
 
     return _jit.part(control, key="forces")
 
@@ -198,8 +203,9 @@ _CONTROLS = {"law": _law_control, "references": _reference_control, "forces": _f
 def _make_hunter(config: KernelConfig):
     """Compose the per-hunter right-hand side for ``config``.
 
-    Signature: ``hunter(t, i, hs, vg, inv, p, slot, law, gains, vessel, dist, inputs, env,
-    dh, sig) -> saturated`` writes dh/dt (8,) and the recorded signals (7,) of hunter i.
+    Signature: ``hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env,
+    dhs, sig) -> saturated`` writes row i of dhs (dh/dt) and of sig (the recorded signals).
+    Whole arrays and an index are passed, not row views: views cost reference counting.
     ``vg`` (N, 2) are all hunters' ground velocities, ``inv`` what the hunters believe of the
     invader (x, y, vx, vy, ax, ay) and ``p`` the invader's true state.
     """
@@ -212,60 +218,64 @@ def _make_hunter(config: KernelConfig):
 
     if config.hunter_model == "kinematic":
 
-        def hunter(t, i, hs, vg, inv, p, slot, law, gains, vessel, dist, inputs, env, dh, sig):
+        def hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig):
             k, omega = law[0], law[1]
-            h = hs[i]
+            x, y, l_d, a_d = hs[i, 0], hs[i, 1], slots[i, 0], slots[i, 1] + omega * t
             # The derivative of V_id (third and fourth outputs) is only used by an autopilot.
             vdx, vdy, _, _, e_l, e_a, _ = desired_velocity(
-                inv[0], inv[1], inv[2], inv[3], inv[4], inv[5], h[0], h[1], 0.0, 0.0,
-                slot[0], slot[1] + omega * t, omega, k,
+                inv[0], inv[1], inv[2], inv[3], inv[4], inv[5], x, y, 0.0, 0.0,
+                l_d, a_d, omega, k,
             )  # fmt: skip
-            vdx, vdy = safety(i, hs, vg[:, 0], vg[:, 1], vdx, vdy, env)
+            vdx, vdy = safety(i, hs, vg, vdx, vdy, env)
             if estimated:
-                dist_i, alpha, _, _ = range_bearing(h[0], h[1], p[0], p[1])
-                e_l, e_a = hunting_errors(dist_i, alpha, slot[0], slot[1] + omega * t)
-            dh[:] = 0.0
-            dh[0] = vdx
-            dh[1] = vdy
-            sig[0], sig[1], sig[2], sig[3] = e_l, e_a, math.hypot(vdx, vdy), 0.0
-            sig[4], sig[5], sig[6] = math.atan2(vdy, vdx), 0.0, 0.0
+                dist_i, alpha, _, _ = range_bearing(x, y, p[0], p[1])
+                e_l, e_a = hunting_errors(dist_i, alpha, l_d, a_d)
+            for c in range(N_STATE):
+                dhs[i, c] = 0.0
+            dhs[i, 0] = vdx
+            dhs[i, 1] = vdy
+            # An ideal hunter also points along its motion: first-order alignment, 0.1 s.
+            dhs[i, 2] = KINEMATIC_TURN_RATE * wrap_angle(math.atan2(vdy, vdx) - hs[i, 2])
+            sig[i, 0], sig[i, 1], sig[i, 2], sig[i, 3] = e_l, e_a, math.hypot(vdx, vdy), 0.0
+            sig[i, 4], sig[i, 5], sig[i, 6] = math.atan2(vdy, vdx), 0.0, 0.0
             return False
 
         return hunter
 
     control = _CONTROLS[config.control](config.autopilot)
 
-    def hunter(t, i, hs, vg, inv, p, slot, law, gains, vessel, dist, inputs, env, dh, sig):
+    def hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig):
         k, omega = law[0], law[1]
-        h = hs[i]
+        x, y, psi, u, v, r = hs[i, 0], hs[i, 1], hs[i, 2], hs[i, 3], hs[i, 4], hs[i, 5]
+        l_d, a_d = slots[i, 0], slots[i, 1] + omega * t
         vdx, vdy, adx, ady, e_l, e_a, _ = desired_velocity(
-            inv[0], inv[1], inv[2], inv[3], inv[4], inv[5], h[0], h[1], vg[i, 0], vg[i, 1],
-            slot[0], slot[1] + omega * t, omega, k,
+            inv[0], inv[1], inv[2], inv[3], inv[4], inv[5], x, y, vg[i, 0], vg[i, 1],
+            l_d, a_d, omega, k,
         )  # fmt: skip
-        vdx, vdy = safety(i, hs, vg[:, 0], vg[:, 1], vdx, vdy, env)
+        vdx, vdy = safety(i, hs, vg, vdx, vdy, env)
         if estimated:  # build-time constant; record the true errors, not the believed ones
-            dist_i, alpha, _, _ = range_bearing(h[0], h[1], p[0], p[1])
-            e_l, e_a = hunting_errors(dist_i, alpha, slot[0], slot[1] + omega * t)
+            dist_i, alpha, _, _ = range_bearing(x, y, p[0], p[1])
+            e_l, e_a = hunting_errors(dist_i, alpha, l_d, a_d)
         cx, cy = current(t, env)
         if compensate:  # the autopilot steers through the water: ask for V_id − V_c
             vdx -= cx
             vdy -= cy
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
-            h, vdx, vdy, adx, ady, gains, vessel, inputs
+            psi, u, v, r, hs[i, 6], hs[i, 7], vdx, vdy, adx, ady, gains, vessel, inputs, i
         )
         tau1, tau3, e_u, e_psi, saturated = limit(tau1, tau3, e_u, e_psi, env)
-        dx, dy, dpsi, du, dv, dr = vessel_rates(h[2], h[3], h[4], h[5], tau1, tau3, vessel)
-        d_u, d_v, d_r, d_psi = disturb(t, dist)
-        dh[0] = dx + cx
-        dh[1] = dy + cy
-        dh[2] = dpsi + d_psi
-        dh[3] = du + d_u
-        dh[4] = dv + d_v
-        dh[5] = dr + d_r
-        dh[6] = e_u
-        dh[7] = e_psi
-        sig[0], sig[1], sig[2], sig[3] = e_l, e_a, u_d, v_d
-        sig[4], sig[5], sig[6] = psi_d, tau1, tau3
+        dx, dy, dpsi, du, dv, dr = vessel_rates(psi, u, v, r, tau1, tau3, vessel)
+        d_u, d_v, d_r, d_psi = disturb(t, dist, i)
+        dhs[i, 0] = dx + cx
+        dhs[i, 1] = dy + cy
+        dhs[i, 2] = dpsi + d_psi
+        dhs[i, 3] = du + d_u
+        dhs[i, 4] = dv + d_v
+        dhs[i, 5] = dr + d_r
+        dhs[i, 6] = e_u
+        dhs[i, 7] = e_psi
+        sig[i, 0], sig[i, 1], sig[i, 2], sig[i, 3] = e_l, e_a, u_d, v_d
+        sig[i, 4], sig[i, 5], sig[i, 6] = psi_d, tau1, tau3
         return saturated
 
     return hunter
@@ -298,10 +308,7 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
             vg[i, 1] = gy + cy
         saturated = False
         for i in range(hs.shape[0]):
-            if hunter(
-                t, i, hs, vg, inv, p, slots[i], law, gains, vessel, dist[i], inputs[i], env,
-                dhs[i], sig[i],
-            ):  # fmt: skip
+            if hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig):
                 saturated = True
         return saturated
 
@@ -316,15 +323,21 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
         p = invader[b]
         est = estimate[b]
         n = hs.shape[0]
-        args = (vessel[b], slots[b], law[b], gains[b], ipar[b], dist[b], inputs[b], env[b], est)
-        k1 = np.empty_like(hs)
-        k2 = np.empty_like(hs)
-        k3 = np.empty_like(hs)
-        k4 = np.empty_like(hs)
-        q1 = np.empty_like(p)
-        q2 = np.empty_like(p)
-        q3 = np.empty_like(p)
-        q4 = np.empty_like(p)
+        vb, sb, lb, gb, ib, db, ub, eb = (
+            vessel[b],
+            slots[b],
+            law[b],
+            gains[b],
+            ipar[b],
+            dist[b],
+            inputs[b],
+            env[b],
+        )
+        nb = noise[b]
+        stats_b = stats[b]
+        status_b = status[b]
+        ks = np.empty((4, n, N_STATE))
+        qs = np.empty((4, p.shape[0]))
         h_tmp = np.empty_like(hs)
         p_tmp = np.empty_like(p)
         sig = np.empty((n, N_SIGNALS))
@@ -332,36 +345,32 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
         vg = np.empty((n, 2))
         n_rec = rec_hunters.shape[0]
         half = 0.5 * dt
-        sixth = dt / 6.0
         for s in range(n_steps + 1):
             step = step0 + s
             t = step * dt
-            fix(step, t, p, est, noise[b], env[b])
-            saturated = deriv(t, hs, p, *args, k1, q1, sig, iout, vg)
-            _observe(step, hs, sig, saturated, tol, stats[b], status[b])
+            fix(step, t, p, est, nb, eb)
+            saturated = deriv(
+                t, hs, p, vb, sb, lb, gb, ib, db, ub, eb, est, ks[0], qs[0], sig, iout, vg
+            )
+            _observe(step, hs, sig, saturated, tol, stats_b, status_b)
             if n_rec > 0 and (s % record_every == 0 or s == n_steps):
                 r = s // record_every if s % record_every == 0 else n_rec - 1
-                rec_hunters[r, b] = hs
-                rec_invader[r, b, 0] = p[0]
-                rec_invader[r, b, 1] = p[1]
-                rec_invader[r, b, 2] = iout[4]
-                rec_invader[r, b, 3] = iout[0]
-                rec_invader[r, b, 4] = iout[1]
-                rec_signals[r, b] = sig
+                _record(r, b, hs, p, iout, sig, rec_hunters, rec_invader, rec_signals)
             if s == n_steps:
                 break
-            _axpy(h_tmp, hs, half, k1)
-            _axpy(p_tmp, p, half, q1)
-            deriv(t + half, h_tmp, p_tmp, *args, k2, q2, sig, iout, vg)
-            _axpy(h_tmp, hs, half, k2)
-            _axpy(p_tmp, p, half, q2)
-            deriv(t + half, h_tmp, p_tmp, *args, k3, q3, sig, iout, vg)
-            _axpy(h_tmp, hs, dt, k3)
-            _axpy(p_tmp, p, dt, q3)
-            deriv(t + dt, h_tmp, p_tmp, *args, k4, q4, sig, iout, vg)
-            _path(sixth, k1, k2, k3, k4, stats[b])
-            _rk4_combine(hs, sixth, k1, k2, k3, k4)
-            _rk4_combine(p, sixth, q1, q2, q3, q4)
+            # Stages 2-4 share one call site, which keeps the compiled code (and the
+            # compile time) small: LLVM inlines deriv once per call site.
+            for stage in range(1, 4):
+                c = half if stage < 3 else dt
+                _axpy(h_tmp, hs, c, ks[stage - 1])
+                _axpy1(p_tmp, p, c, qs[stage - 1])
+                deriv(
+                    t + c, h_tmp, p_tmp, vb, sb, lb, gb, ib, db, ub, eb, est,
+                    ks[stage], qs[stage], sig, iout, vg,
+                )  # fmt: skip
+            _path(dt / 6.0, ks, stats_b)
+            _rk4_combine(hs, dt / 6.0, ks)
+            _rk4_combine1(p, dt / 6.0, qs)
             code, vehicle = _check(hs, p)
             if code != OK:
                 status[b, 0] = code
@@ -405,33 +414,56 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
 
 @_jit.part
 def _axpy(out, x, a, y):
-    """Out = x + a·y, elementwise, without temporaries (1-D or 2-D arrays)."""
-    fo = out.reshape(-1)
-    fx = x.reshape(-1)
-    fy = y.reshape(-1)
-    for j in range(fo.size):
-        fo[j] = fx[j] + a * fy[j]
+    """Out = x + a·y for (N, 8) arrays, without temporaries."""
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[i, j] = x[i, j] + a * y[i, j]
 
 
 @_jit.part
-def _rk4_combine(x, sixth, k1, k2, k3, k4):
-    """X += (dt/6)(k1 + 2k2 + 2k3 + k4), in place."""
-    fx = x.reshape(-1)
-    f1 = k1.reshape(-1)
-    f2 = k2.reshape(-1)
-    f3 = k3.reshape(-1)
-    f4 = k4.reshape(-1)
-    for j in range(fx.size):
-        fx[j] += sixth * (f1[j] + 2.0 * f2[j] + 2.0 * f3[j] + f4[j])
+def _axpy1(out, x, a, y):
+    """Out = x + a·y for 1-D arrays, without temporaries."""
+    for j in range(out.shape[0]):
+        out[j] = x[j] + a * y[j]
 
 
 @_jit.part
-def _path(sixth, k1, k2, k3, k4, stats):
+def _rk4_combine(x, sixth, ks):
+    """Add (dt/6)(k1 + 2k2 + 2k3 + k4) to the (N, 8) x in place; ``ks`` is (4, N, 8)."""
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            x[i, j] += sixth * (ks[0, i, j] + 2.0 * ks[1, i, j] + 2.0 * ks[2, i, j] + ks[3, i, j])
+
+
+@_jit.part
+def _rk4_combine1(x, sixth, ks):
+    """Add (dt/6)(k1 + 2k2 + 2k3 + k4) to the 1-D x in place; ``ks`` is (4, n)."""
+    for j in range(x.shape[0]):
+        x[j] += sixth * (ks[0, j] + 2.0 * ks[1, j] + 2.0 * ks[2, j] + ks[3, j])
+
+
+@_jit.part
+def _record(r, b, hs, p, iout, sig, rec_hunters, rec_invader, rec_signals):
+    """Copy one sample into the record arrays (explicit loops: no shape-checked setitem)."""
+    for i in range(hs.shape[0]):
+        for j in range(hs.shape[1]):
+            rec_hunters[r, b, i, j] = hs[i, j]
+        for j in range(sig.shape[1]):
+            rec_signals[r, b, i, j] = sig[i, j]
+    rec_invader[r, b, 0] = p[0]
+    rec_invader[r, b, 1] = p[1]
+    rec_invader[r, b, 2] = iout[4]
+    rec_invader[r, b, 3] = iout[0]
+    rec_invader[r, b, 4] = iout[1]
+
+
+@_jit.part
+def _path(sixth, ks, stats):
     """Add this RK4 step's displacement of every hunter to the total path length [m]."""
     total = 0.0
-    for i in range(k1.shape[0]):
-        dx = sixth * (k1[i, 0] + 2.0 * k2[i, 0] + 2.0 * k3[i, 0] + k4[i, 0])
-        dy = sixth * (k1[i, 1] + 2.0 * k2[i, 1] + 2.0 * k3[i, 1] + k4[i, 1])
+    for i in range(ks.shape[1]):
+        dx = sixth * (ks[0, i, 0] + 2.0 * ks[1, i, 0] + 2.0 * ks[2, i, 0] + ks[3, i, 0])
+        dy = sixth * (ks[0, i, 1] + 2.0 * ks[1, i, 1] + 2.0 * ks[2, i, 1] + ks[3, i, 1])
         total += math.hypot(dx, dy)
     stats[3] += total
 

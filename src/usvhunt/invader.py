@@ -290,7 +290,9 @@ def evasive_rates(t, p, hunters, params, vessel, dp, out):
     """
     psi, u, v, r = p[2], p[3], p[4], p[5]
     course = _flee_direction(p, hunters, params[1])
-    tau1, tau3, e_u, e_psi = pid_track(p, params[2], 0.0, course, 0.0, params[3:9], vessel, False)
+    tau1, tau3, e_u, e_psi = pid_track(
+        psi, u, v, r, p[6], p[7], params[2], 0.0, course, 0.0, params[3:9], vessel, False
+    )
     dx, dy, dpsi, du, dv, dr = vessel_rates(psi, u, v, r, tau1, tau3, vessel)
     dp[0], dp[1], dp[2], dp[3], dp[4], dp[5], dp[6], dp[7] = dx, dy, dpsi, du, dv, dr, e_u, e_psi
     c = math.cos(psi)

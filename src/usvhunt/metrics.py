@@ -107,7 +107,32 @@ def run_metrics(result) -> dict[str, Any]:
         "peak_surge_force": result.peak_tau1,
         "peak_yaw_moment": result.peak_tau3,
     }
-    return {key: _plain(out[key]) for key in METRIC_KEYS}
+    metrics = {key: _plain(out[key]) for key in METRIC_KEYS}
+    metrics.update(feature_metrics(result))
+    return metrics
+
+
+def feature_metrics(result) -> dict[str, Any]:
+    """What the beyond-the-paper options add to metrics.json (only those switched on)."""
+    sc = result.scenario
+    features = sc.features
+    extra: dict[str, Any] = {}
+    if "evasive" in features:
+        captured = result.capture_step >= 0
+        extra["captured"] = captured
+        extra["capture_time_s"] = result.capture_step * sc.dt if captured else None
+        extra["capture_hold_s"] = sc.settling.hold
+    if "limits" in features:
+        extra["saturated_fraction"] = result.saturated_steps / (sc.n_steps + 1)
+    if "ring" in features or "safety" in features:
+        extra["path_length_m"] = result.path_length
+    if "safety" in features:
+        extra["safety_radius_m"] = sc.safety.radius
+    if "sensing" in features:
+        extra["sensing_noise_m"] = sc.sensing.noise
+    if "current" in features:
+        extra["current_compensated"] = sc.current.compensate
+    return {k: _plain(v) for k, v in extra.items()}
 
 
 def summary_text(metrics: dict[str, Any]) -> str:

@@ -27,8 +27,11 @@ from .layout import SAFETY
 
 @dataclass(frozen=True, kw_only=True)
 class Safety:
-    """Safety radius ``radius`` [m] (None: no filter), decay rate ``gamma`` [1/s] of the
-    barrier condition, and the relative ``margin`` added to the radius inside the filter.
+    """Parameters of the hunter–hunter safety filter.
+
+    ``radius`` [m] is the separation to keep (None: no filter), ``gamma`` [1/s] the decay
+    rate of the barrier condition, ``margin`` the relative inflation of the radius used
+    inside the filter.
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid")
@@ -55,16 +58,16 @@ class Safety:
 
 
 @part
-def no_safety(i, hs, vgx, vgy, vdx, vdy, env):
+def no_safety(i, hs, vg, vdx, vdy, env):
     """No filter: the desired velocity passes unchanged."""
     return vdx, vdy
 
 
 @part
-def barrier_filter(i, hs, vgx, vgy, vdx, vdy, env):
+def barrier_filter(i, hs, vg, vdx, vdy, env):
     """Project hunter i's desired ground velocity (vdx, vdy) onto the CBF half-planes.
 
-    ``hs`` (N, 8) all hunters' states; ``vgx, vgy`` (N,) their current ground velocities;
+    ``hs`` (N, 8) all hunters' states; ``vg`` (N, 2) their current ground velocities;
     ``env`` the environment row (fields ``safety_radius``, ``safety_gamma``).
     """
     radius, gamma = env[SAFETY], env[SAFETY + 1]
@@ -75,7 +78,7 @@ def barrier_filter(i, hs, vgx, vgy, vdx, vdy, env):
         ax = 2.0 * (xi - hs[j, 0])
         ay = 2.0 * (yi - hs[j, 1])
         h = 0.25 * (ax * ax + ay * ay) - radius * radius
-        bound = ax * vgx[j] + ay * vgy[j] - gamma * h
+        bound = ax * vg[j, 0] + ay * vg[j, 1] - gamma * h
         lhs = ax * vdx + ay * vdy
         if lhs < bound:
             norm2 = ax * ax + ay * ay

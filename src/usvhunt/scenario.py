@@ -30,9 +30,15 @@ from .disturbance import Disturbance
 from .engine import MIN_RANGE, KernelConfig
 from .errors import ConfigError, check_finite, check_nonnegative, check_positive
 from .estimation import Sensing
-from .invader import ConstantVelocity, FunctionVelocity, Invader, SinusoidalVelocity
+from .invader import (
+    ConstantVelocity,
+    EvasiveMotion,
+    FunctionVelocity,
+    Invader,
+    SinusoidalVelocity,
+)
 from .layout import ENV, SENSE
-from .ring import assign_slots, even_slots, slot_positions
+from .ring import assign_slots, even_slots, random_starts, slot_positions
 from .safety import Safety
 from .vessel import VesselParams
 
@@ -390,9 +396,8 @@ def _paper(
     )
 
 
-BUILTINS: dict[str, Scenario] = {
-    s.name: s
-    for s in (
+def _paper_builtins() -> tuple[Scenario, ...]:
+    return (
         _paper(
             "paper-constant",
             "Paper §4, Figs. 3-6: three hunters, invader at constant V_p = (0.2, 0.1) m/s.",
@@ -411,7 +416,112 @@ BUILTINS: dict[str, Scenario] = {
             PAPER_DISTURBANCE,
         ),
     )
-}
+
+
+def random_ring(name: str, description: str, n: int, seed: int, **changes: Any) -> Scenario:
+    """N hunters placed at random (annulus 4–15 m, any heading) around a drifting invader.
+
+    Slots are spaced evenly on a 5 m ring; tuned gains; 150 s. ``changes`` override fields.
+    """
+    starts = random_starts(n, np.random.default_rng(seed), r_min=4.0, r_max=15.0)
+    hunters = tuple(Hunter(x=float(x), y=float(y), psi=float(psi), l_d=5.0) for x, y, psi in starts)
+    fields = {
+        "name": name,
+        "description": description,
+        "t_final": 150.0,
+        "hunters": hunters,
+        "invader": Invader(velocity=ConstantVelocity(vx=0.2, vy=0.1)),
+        "gains": "tuned",
+        **changes,
+    }
+    return Scenario(**fields)
+
+
+def _beyond_builtins() -> tuple[Scenario, ...]:
+    constant = BUILTINS_PAPER["paper-constant"]
+    tuned = replace(constant, gains="tuned")
+    evasive_starts = random_starts(6, np.random.default_rng(4), r_min=6.0, r_max=10.0)
+    return (
+        random_ring("ring-12", "Twelve hunters from random starts, slots taken by index.", 12, 12),
+        random_ring(
+            "ring-12-assigned",
+            "ring-12 with slots assigned by least total travel (linear assignment).",
+            12,
+            12,
+            slot_assignment="optimal",
+        ),
+        replace(
+            tuned,
+            name="rotating-ring",
+            description="The paper's hunters circling the invader: alpha_d(t) = alpha_d(0) "
+            "+ 0.05 t, with the feed-forward term and the model-based autopilot.",
+            ring_rate=0.05,
+            t_final=150.0,
+            autopilot=AutopilotOptions(kind="model"),
+        ),
+        replace(
+            tuned,
+            name="evasive",
+            description="Six speed-limited hunters (1 m/s) against an underactuated invader "
+            "fleeing through the widest gap at 0.3 m/s; hunters see it only through a "
+            "Kalman filter on 10 Hz position fixes (sigma 0.05 m).",
+            hunters=tuple(
+                Hunter(x=float(x), y=float(y), psi=float(p), l_d=3.0) for x, y, p in evasive_starts
+            ),
+            invader=Invader(heading=0.0, velocity=EvasiveMotion(strategy="gap", max_speed=0.3)),
+            limits=Limits(tau1=2.436, tau3=0.3),
+            sensing=Sensing(kind="kalman", period=0.1, noise=0.05, seed=1),
+            t_final=200.0,
+        ),
+        replace(
+            tuned,
+            name="noisy-sensing",
+            description="paper-constant (tuned) with the invader known only through a Kalman "
+            "filter on 10 Hz position fixes with sigma = 0.2 m.",
+            sensing=Sensing(kind="kalman", period=0.1, noise=0.2, seed=1),
+        ),
+        replace(
+            tuned,
+            name="saturated",
+            description="paper-constant (tuned) with |tau1| <= 2 N and |tau3| <= 0.05 N m, "
+            "integrators frozen while saturated (anti-windup).",
+            limits=Limits(tau1=2.0, tau3=0.05),
+        ),
+        replace(
+            tuned,
+            name="current",
+            description="paper-constant (tuned) in a 0.13 m/s current (0.1, -0.08) m/s that "
+            "the paper's law ignores.",
+            current=Current(vx=0.1, vy=-0.08),
+        ),
+        replace(
+            tuned,
+            name="current-compensated",
+            description="The current scenario with the current fed into the law.",
+            current=Current(vx=0.1, vy=-0.08, compensate=True),
+        ),
+        replace(
+            tuned,
+            name="crossing",
+            description="Four hunters whose slots lie across the invader: the paths cross. "
+            "A barrier-function filter keeps them 1 m apart.",
+            hunters=CROSSING_HUNTERS,
+            invader=Invader(velocity=ConstantVelocity(vx=0.0, vy=0.1)),
+            safety=Safety(radius=1.0),
+            t_final=120.0,
+        ),
+    )
+
+
+#: Starts of ``crossing``: two pairs facing each other, each bound for the far side.
+CROSSING_HUNTERS = (
+    Hunter(x=-6.0, y=1.0, psi=0.0, l_d=3.0, alpha_d=math.pi - 0.6),
+    Hunter(x=-6.0, y=-1.0, psi=0.0, l_d=3.0, alpha_d=math.pi + 0.6),
+    Hunter(x=6.0, y=1.0, psi=math.pi, l_d=3.0, alpha_d=-0.6),
+    Hunter(x=6.0, y=-1.0, psi=math.pi, l_d=3.0, alpha_d=0.6),
+)
+BUILTINS_PAPER: dict[str, Scenario] = {s.name: s for s in _paper_builtins()}
+BUILTINS: dict[str, Scenario] = {**BUILTINS_PAPER, **{s.name: s for s in _beyond_builtins()}}
 
 
 def get_scenario(name_or_path: str | Path) -> Scenario:
