@@ -137,3 +137,20 @@ def test_serial_and_parallel_batches_agree(paper_constant):
     assert ser.hunters.shape[0] == 2  # metrics only: first and last sample
     single = run_batch(paper_constant.kernel_config(), parts[2], **kw)
     assert np.array_equal(single.final.hunters[0], ser.final.hunters[2])
+
+
+def test_stepping_in_pieces_equals_one_run():
+    """BatchStepper (used by the RL environments) continues exactly where it stopped."""
+    from usvhunt.simulation import BatchStepper, run_batch
+
+    for name in ("paper-disturbed", "noisy-sensing"):
+        sc = dataclasses.replace(usvhunt.get_scenario(name).with_gains("tuned"), t_final=6.0)
+        arrays = scenario_arrays(sc)
+        whole = run_batch(sc.kernel_config(), arrays, dt=sc.dt, n_steps=600, record_every=None)
+        stepper = BatchStepper(sc.kernel_config(), arrays, dt=sc.dt)
+        for n in (1, 99, 250, 250):
+            out = stepper.advance(n)
+        assert stepper.step == 600 and math.isclose(out.time[-1], 6.0)
+        assert np.array_equal(out.final.hunters, whole.final.hunters), name
+        assert np.array_equal(out.final.estimate, whole.final.estimate, equal_nan=True), name
+        assert np.array_equal(stepper.status[:, 3], whole.status[:, 3])

@@ -506,7 +506,9 @@ def _check(hs, p):
                 return DIVERGED, i
         if max(abs(hs[i, 3]), abs(hs[i, 4]), abs(hs[i, 5])) > DIVERGENCE_BOUND:
             return DIVERGED, i
-        if math.hypot(p[0] - hs[i, 0], p[1] - hs[i, 1]) < MIN_RANGE:
+        dx = p[0] - hs[i, 0]
+        dy = p[1] - hs[i, 1]
+        if dx * dx + dy * dy < MIN_RANGE * MIN_RANGE:  # l < MIN_RANGE without a hypot call
             return ON_INVADER, i
     for c in range(p.shape[0]):
         if not math.isfinite(p[c]):

@@ -116,6 +116,8 @@ def kalman_fix(step, t, p, est, noise, env):
     if step % every != 0:
         return None
     k = step // every
+    if k > 0 and t <= est[0]:
+        return None  # this fix is already in (a run advanced in pieces repeats its first step)
     sigma = env[SENSE + 1]
     r = max(sigma * sigma, 1e-18)
     zx = p[0] + sigma * noise[k, 0]

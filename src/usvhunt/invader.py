@@ -214,13 +214,20 @@ def sample_velocity(model: FunctionVelocity, dt: float, n_steps: int) -> np.ndar
 
 @part
 def harmonic_rates(t, p, hunters, params, vessel, dp, out):
-    """Constant or sinusoidal prescribed velocity; ``params`` from :meth:`Invader.params`."""
-    phase_x = params[3] * t + params[4]
-    phase_y = params[7] * t + params[8]
-    vx = params[1] + params[2] * math.sin(phase_x)
-    vy = params[5] + params[6] * math.sin(phase_y)
-    ax = params[2] * params[3] * math.cos(phase_x)
-    ay = params[6] * params[7] * math.cos(phase_y)
+    """Constant or sinusoidal prescribed velocity; ``params`` from :meth:`Invader.params`.
+
+    A zero-amplitude component skips its sine and cosine (a constant-velocity invader then
+    costs no trigonometric call).
+    """
+    vx, vy, ax, ay = params[1], params[5], 0.0, 0.0
+    if params[2] != 0.0:
+        phase_x = params[3] * t + params[4]
+        vx += params[2] * math.sin(phase_x)
+        ax = params[2] * params[3] * math.cos(phase_x)
+    if params[6] != 0.0:
+        phase_y = params[7] * t + params[8]
+        vy += params[6] * math.sin(phase_y)
+        ay = params[6] * params[7] * math.cos(phase_y)
     _prescribed(vx, vy, ax, ay, params[0], dp, out)
 
 

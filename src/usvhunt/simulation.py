@@ -155,6 +155,73 @@ def record_times(dt: float, n_steps: int, record_every: int) -> np.ndarray:
     return steps * dt
 
 
+class BatchStepper:
+    """Advance B scenarios in pieces with the one compiled kernel (RL envs, interactive use).
+
+    Holds the integrated arrays (``work``), the absolute step count and the kernel's
+    accumulating ``stats`` and ``status`` (layouts in :mod:`usvhunt.layout`). Change
+    ``work.inputs`` between calls to drive the ``"forces"``/``"references"`` controls.
+    Each call evaluates its first step point again (the last of the previous call), so
+    the saturated-step count includes each boundary twice; nothing else is affected.
+    """
+
+    def __init__(
+        self,
+        config: KernelConfig,
+        arrays: BatchArrays,
+        *,
+        dt: float,
+        tol: tuple[float, float, float] = (0.1, 0.05, 0.0),
+    ) -> None:
+        self.kernel = build_kernel(config)
+        self.work = arrays.copy()
+        self.dt = float(dt)
+        self.step = 0
+        b = self.work.batch
+        self.stats = np.zeros((b, len(STATS)))
+        self.stats[:, 0] = np.inf
+        self.status = np.zeros((b, len(STATUS)), dtype=np.int64)
+        self.status[:, 3:] = -1
+        self.tol = np.array([tol[0], tol[1], round(tol[2] / dt)], dtype=float)
+
+    def advance(
+        self,
+        n_steps: int,
+        *,
+        record_every: int | None = None,
+        parallel: bool = False,
+        threads: int | None = None,
+    ) -> BatchOutput:
+        """Integrate ``n_steps`` more steps; record every ``record_every``-th (None: ends)."""
+        w = self.work
+        b, n = w.hunters.shape[:2]
+        every = n_steps if record_every is None else record_every
+        time = (self.step + np.round(record_times(1.0, n_steps, max(every, 1)))) * self.dt
+        r = time.size
+        rec_h = np.full((r, b, n, len(STATE)), np.nan)
+        rec_p = np.full((r, b, len(INVADER_RECORD)), np.nan)
+        rec_s = np.full((r, b, n, len(SIGNALS)), np.nan)
+        args = (
+            w.hunters, w.invader, w.vessel, w.slots, w.law, w.gains, w.invader_par,
+            w.disturbance, w.inputs, w.env, w.estimate, w.noise,
+            self.step, int(n_steps), self.dt, int(max(every, 1)), self.tol,
+            rec_h, rec_p, rec_s, self.stats, self.status,
+        )  # fmt: skip
+        if parallel:
+            previous = numba.get_num_threads()
+            numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
+            try:
+                self.kernel.run_parallel(*args)
+            finally:
+                numba.set_num_threads(previous)
+        else:
+            self.kernel.run_serial(*args)
+        self.step += int(n_steps)
+        return BatchOutput(
+            time, rec_h, rec_p, rec_s, w, self.stats, self.status, self.dt, self.step
+        )
+
+
 def run_batch(
     config: KernelConfig,
     arrays: BatchArrays,
@@ -166,42 +233,14 @@ def run_batch(
     parallel: bool = False,
     threads: int | None = None,
 ) -> BatchOutput:
-    """Integrate B scenarios with the kernel for ``config``.
+    """Integrate B scenarios with the kernel for ``config`` from t = 0 (``arrays`` untouched).
 
     ``record_every=None`` records only the first and the last sample (metrics only, no
     trajectories kept). ``parallel`` spreads scenarios over ``threads`` numba threads.
     ``tol`` is (max|e_l| [m], max|e_α| [rad], capture hold [s]).
     """
-    kern = build_kernel(config)
-    work = arrays.copy()
-    b, n = work.hunters.shape[:2]
-    every = n_steps if record_every is None else record_every
-    time = record_times(dt, n_steps, every)
-    r = time.size
-    rec_h = np.full((r, b, n, len(STATE)), np.nan)
-    rec_p = np.full((r, b, len(INVADER_RECORD)), np.nan)
-    rec_s = np.full((r, b, n, len(SIGNALS)), np.nan)
-    stats = np.zeros((b, len(STATS)))
-    stats[:, 0] = np.inf
-    status = np.zeros((b, len(STATUS)), dtype=np.int64)
-    status[:, 3:] = -1
-    tol_row = np.array([tol[0], tol[1], round(tol[2] / dt)], dtype=float)
-    args = (
-        work.hunters, work.invader, work.vessel, work.slots, work.law, work.gains,
-        work.invader_par, work.disturbance, work.inputs, work.env, work.estimate, work.noise,
-        0, int(n_steps), float(dt), int(every), tol_row,
-        rec_h, rec_p, rec_s, stats, status,
-    )  # fmt: skip
-    if parallel:
-        previous = numba.get_num_threads()
-        numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
-        try:
-            kern.run_parallel(*args)
-        finally:
-            numba.set_num_threads(previous)
-    else:
-        kern.run_serial(*args)
-    return BatchOutput(time, rec_h, rec_p, rec_s, work, stats, status, float(dt), int(n_steps))
+    stepper = BatchStepper(config, arrays, dt=dt, tol=tol)
+    return stepper.advance(n_steps, record_every=record_every, parallel=parallel, threads=threads)
 
 
 def failure_reason(status_row: np.ndarray, dt: float) -> str | None:
