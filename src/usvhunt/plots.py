@@ -58,7 +58,7 @@ def plot_trajectories(result, ax=None, *, outlines: int = 4):
         ax.add_patch(
             Polygon(hull_outline(px[k], py[k], ppsi[k], scale), fc=INVADER_COLOR, ec="k", lw=0.5)
         )
-    slots = sc.slot_angles() + sc.ring_rate * result.time[-1]
+    slots = sc.assigned_slots() + sc.ring_rate * result.time[-1]
     for i in range(n):
         ax.plot(x[:, i], y[:, i], color=colors[i], lw=1.2, label=f"hunter {i}")
         for k in picks:
