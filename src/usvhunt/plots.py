@@ -24,8 +24,12 @@ INVADER_COLOR = "tab:red"
 
 
 def _colors(n: int) -> list:
-    cmap = plt.get_cmap("tab10" if n <= 10 else "viridis")
-    return [cmap(i if n <= 10 else i / max(n - 1, 1)) for i in range(n)]
+    """Hunter colours: tab10 without its red (the invader's colour), viridis beyond nine."""
+    if n <= 9:
+        tab = plt.get_cmap("tab10")
+        return [tab(i) for i in range(10) if i != 3][:n]
+    cmap = plt.get_cmap("viridis")
+    return [cmap(i / max(n - 1, 1)) for i in range(n)]
 
 
 def hull_outline(x: float, y: float, psi: float, scale: float = 1.0) -> np.ndarray:
