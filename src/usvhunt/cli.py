@@ -1,4 +1,4 @@
-"""The ``usvhunt`` command line: list, show, run and reproduce scenarios.
+"""The ``usvhunt`` command line: list, show, run, reproduce, sweep and bench.
 
 Errors in user input print one clear message (naming the field or file) and exit with
 status 2; a run that diverges exits with status 3 after saying when and which vehicle.
@@ -15,7 +15,7 @@ from .autopilot import GAIN_PRESETS
 from .errors import ConfigError, SimulationDiverged, UsvhuntError
 from .scenario import BUILTINS, get_scenario, scenario_to_toml
 
-EXIT_USAGE, EXIT_DIVERGED = 2, 3
+EXIT_USAGE, EXIT_DIVERGED, EXIT_INTERRUPTED = 2, 3, 130
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -74,6 +74,168 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from . import sweep
+
+    bar = None
+
+    def progress_bar(total: int):
+        nonlocal bar
+        if args.quiet or not sys.stderr.isatty():
+            return None
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="run", file=sys.stderr, smoothing=0.1)
+        return bar.update
+
+    options = {
+        "workers": args.workers,
+        "scheduler": args.scheduler,
+        "threads": args.threads,
+        "figures": not args.no_figures,
+    }
+    out = Path(args.resume if args.resume is not None else args.out)
+    try:
+        if args.resume is not None:
+            if args.target is not None:
+                raise ConfigError("give either SCENARIO_OR_SPEC or --resume DIR, not both")
+            given = {"--runs": args.runs, "--seed": args.seed, "--chunk-size": args.chunk_size}
+            for flag, value in given.items():
+                if value is not None:
+                    raise ConfigError(
+                        f"{flag} {value}: a resumed sweep keeps the runs, seed and chunking "
+                        f"recorded in {out / 'sweep.json'}"
+                    )
+            progress = progress_bar(sweep.resume_total(out))
+            result = sweep.resume_sweep(out, progress=progress, **options)
+        else:
+            if args.target is None:
+                raise ConfigError("SCENARIO_OR_SPEC is required (or --resume DIR)")
+            if sweep.is_spec_file(args.target):
+                spec, base = sweep.load_spec(args.target)
+                given = {"runs": args.runs, "seed": args.seed}
+                changes = {k: v for k, v in given.items() if v is not None}
+                if changes:
+                    spec = sweep.spec_from_dict({**spec.model_dump(), **changes})
+            else:
+                spec, base = sweep.spec_for_scenario(
+                    args.target, runs=args.runs or 100, seed=args.seed or 0
+                )
+            progress = progress_bar(spec.total_runs)
+            result = sweep.run_sweep(
+                spec, base, out, chunk_size=args.chunk_size, progress=progress, **options
+            )
+    except KeyboardInterrupt:
+        print(
+            f"usvhunt: sweep interrupted; finished chunks are kept, resume with "
+            f"`usvhunt sweep --resume {out}`",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    finally:
+        if bar is not None:
+            bar.close()
+    s = result.summary
+    rate = "n/a" if s["success_rate"] is None else f"{100 * s['success_rate']:.1f} %"
+    print(
+        f"{s['runs']} runs ({result.computed} chunks computed, {result.skipped} resumed): "
+        f"{s['settled']} settled ({rate}), {s['failed']} failed, {s['invalid']} invalid"
+    )
+    print(f"wrote {out / 'runs.parquet'}, {out / 'summary.json'}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from .bench import bench, bench_text
+
+    result = bench(batch=args.batch, steps=args.steps, threads=args.threads)
+    print(json.dumps(result) if args.json else bench_text(result))
+    return 0
+
+
+def _progress_bar(label: str):
+    """A one-line text progress bar on stderr (when it is a terminal), or None."""
+    if not sys.stderr.isatty():
+        return None
+
+    def update(done: int, total: int) -> None:
+        width = 30
+        filled = round(width * done / total)
+        end = "\n" if done == total else ""
+        print(
+            f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}",
+            end=end, file=sys.stderr, flush=True,
+        )  # fmt: skip
+
+    return update
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from .animation import animate, frame_times
+    from .simulation import simulate
+
+    sc = _chosen(args)
+    out = Path(args.out)
+    if out.suffix.lower() not in (".gif", ".mp4"):
+        raise ConfigError(f"--out: animation file must end in .gif or .mp4, got {args.out!r}")
+    result = simulate(sc)
+    n_frames = frame_times(sc.t_final, fps=args.fps, speed=args.speed).size
+    progress = None if args.quiet or n_frames < 50 else _progress_bar("frames")
+    written = animate(result, out, fps=args.fps, speed=args.speed, size=args.size,
+                      progress=progress)  # fmt: skip
+    if written != out:
+        print(f"usvhunt: ffmpeg not found, wrote a GIF instead of {out}", file=sys.stderr)
+    print(f"wrote {written} ({n_frames} frames)")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import write_report
+    from .simulation import simulate
+
+    sc = _chosen(args)
+    out = Path(args.out)
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise ConfigError(f"--out: report file must end in .html, got {args.out!r}")
+    result = simulate(sc)
+    options = {"fps": args.fps, "speed": args.speed}
+    write_report(result, out, animation=args.animation, animation_options=options)
+    print(f"wrote {out}")
+    return 0
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(
@@ -107,6 +269,68 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/reproduce", help="output directory")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser(
+        "sweep",
+        help="Monte Carlo sweep: runs.parquet, summary.json and figures (docs/sweeps.md)",
+    )
+    p.add_argument(
+        "target",
+        nargs="?",
+        metavar="SCENARIO_OR_SPEC",
+        help="built-in name, scenario TOML, or sweep spec TOML (a file with a `base` key)",
+    )
+    p.add_argument("--runs", type=_positive_int, help="number of runs (default 100)")
+    p.add_argument("--seed", type=_nonnegative_int, help="root seed (default 0)")
+    p.add_argument("--out", default="results/sweep", help="output directory")
+    p.add_argument("--resume", metavar="DIR", help="finish the interrupted sweep in DIR")
+    p.add_argument(
+        "--workers",
+        type=_nonnegative_int,
+        help="Dask LocalCluster workers (default: one per core; 0: run in this process)",
+    )
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="use this Dask cluster")
+    p.add_argument(
+        "--threads",
+        type=_positive_int,
+        help="numba threads per chunk (default: all cores in-process, 1 per Dask worker)",
+    )
+    p.add_argument("--chunk-size", type=_positive_int, help="runs per chunk")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("bench", help="measure the engine's throughput (vehicle-steps/s)")
+    p.add_argument("--batch", type=_positive_int, default=1000, help="scenarios B")
+    p.add_argument("--steps", type=_positive_int, default=1000, help="RK4 steps S")
+    p.add_argument("--threads", type=_positive_int, help="numba threads (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("animate", help="simulate a scenario and write a GIF or MP4 animation")
+    p.add_argument("scenario", help="built-in name or TOML file")
+    p.add_argument("--gains", choices=sorted(GAIN_PRESETS), help=gains_help)
+    p.add_argument("--autopilot", choices=("pid", "model"), help=autopilot_help)
+    p.add_argument("--out", required=True, help="FILE.gif, or FILE.mp4 (needs ffmpeg; else a GIF)")
+    p.add_argument("--fps", type=_positive_float, default=15.0, help="frames per second")
+    p.add_argument(
+        "--speed", type=_positive_float, default=10.0, help="simulated seconds per second"
+    )
+    p.add_argument("--size", type=_positive_int, default=480, help="frame size in pixels")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_animate)
+
+    p = sub.add_parser("report", help="simulate a scenario and write a one-file HTML report")
+    p.add_argument("scenario", help="built-in name or TOML file")
+    p.add_argument("--gains", choices=sorted(GAIN_PRESETS), help=gains_help)
+    p.add_argument("--autopilot", choices=("pid", "model"), help=autopilot_help)
+    p.add_argument("--out", required=True, help="FILE.html")
+    p.add_argument("--animation", action="store_true", help="embed the GIF animation")
+    p.add_argument("--fps", type=_positive_float, default=15.0, help="animation frames per second")
+    p.add_argument(
+        "--speed", type=_positive_float, default=10.0, help="simulated seconds per second"
+    )
+    p.set_defaults(func=_cmd_report)
     return parser
 
 

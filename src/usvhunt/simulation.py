@@ -171,7 +171,7 @@ class BatchStepper:
         arrays: BatchArrays,
         *,
         dt: float,
-        tol: tuple[float, float, float] = (0.1, 0.05, 0.0),
+        tol: tuple[float, ...] = (0.1, 0.05, 0.0),
     ) -> None:
         self.kernel = build_kernel(config)
         self.work = arrays.copy()
@@ -182,7 +182,8 @@ class BatchStepper:
         self.stats[:, 0] = np.inf
         self.status = np.zeros((b, len(STATUS)), dtype=np.int64)
         self.status[:, 3:] = -1
-        self.tol = np.array([tol[0], tol[1], round(tol[2] / dt)], dtype=float)
+        hold = tol[2] if len(tol) > 2 else 0.0
+        self.tol = np.array([tol[0], tol[1], round(hold / dt)], dtype=float)
 
     def advance(
         self,
@@ -229,7 +230,7 @@ def run_batch(
     dt: float,
     n_steps: int,
     record_every: int | None = 1,
-    tol: tuple[float, float, float] = (0.1, 0.05, 0.0),
+    tol: tuple[float, ...] = (0.1, 0.05, 0.0),
     parallel: bool = False,
     threads: int | None = None,
 ) -> BatchOutput:
@@ -237,7 +238,7 @@ def run_batch(
 
     ``record_every=None`` records only the first and the last sample (metrics only, no
     trajectories kept). ``parallel`` spreads scenarios over ``threads`` numba threads.
-    ``tol`` is (max|e_l| [m], max|e_α| [rad], capture hold [s]).
+    ``tol`` is (max|e_l| [m], max|e_α| [rad]) and optionally the capture hold [s] (0).
     """
     stepper = BatchStepper(config, arrays, dt=dt, tol=tol)
     return stepper.advance(n_steps, record_every=record_every, parallel=parallel, threads=threads)

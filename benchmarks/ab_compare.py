@@ -1,0 +1,60 @@
+"""A/B: this checkout's engine against another copy of the package, interleaved in one process.
+
+    mkdir -p /tmp/old && git archive HEAD src/usvhunt | tar -x -C /tmp/old
+    mv /tmp/old/src/usvhunt /tmp/old/usvhunt_old
+    python benchmarks/ab_compare.py /tmp/old --batch 1 --steps 10000 --rounds 15
+
+Both versions run the same randomised paper-constant batch, alternately, and the best CPU
+time (``time.process_time``) of each is kept, so a busy machine slows both alike. Prints
+vehicle-steps/s of each, their ratio, and whether the final states are bit-identical.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("old_dir", help="directory holding the package copy `usvhunt_old`")
+    parser.add_argument("--batch", type=int, default=1)
+    parser.add_argument("--steps", type=int, default=10_000)
+    parser.add_argument("--rounds", type=int, default=15)
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    sys.path.insert(0, args.old_dir)
+    from usvhunt.bench import bench_arrays
+
+    arrays = bench_arrays(args.batch, np.random.default_rng(0))
+    impls = {}
+    for name, pkg in (("old", "usvhunt_old"), ("new", "usvhunt")):
+        sim = importlib.import_module(f"{pkg}.simulation")
+        eng = importlib.import_module(f"{pkg}.engine")
+        impls[name] = (sim, eng.KernelConfig(), sim.BatchArrays(**arrays.__dict__))
+    kw = {"dt": 0.01, "record_every": None, "parallel": args.threads > 1}
+    kw["threads"] = args.threads
+    for sim, config, arr in impls.values():
+        sim.run_batch(config, arr, n_steps=1, **kw)  # compile or load
+    best = dict.fromkeys(impls, np.inf)
+    finals = {}
+    for _ in range(args.rounds):
+        for name, (sim, config, arr) in impls.items():
+            t0 = time.process_time()
+            out = sim.run_batch(config, arr, n_steps=args.steps, **kw)
+            best[name] = min(best[name], time.process_time() - t0)
+            finals[name] = out.final.hunters
+    work = args.batch * arrays.hunters.shape[1] * args.steps
+    for name, t in best.items():
+        print(f"{name}: {work / t:.3g} vehicle-steps/s (CPU time)")
+    print(f"new / old: {best['old'] / best['new']:.2f}x")
+    diff = np.abs(finals["old"] - finals["new"]).max()
+    print(f"bit-identical: {np.array_equal(finals['old'], finals['new'])} (max diff {diff:.3g})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,47 @@
+"""Reinforcement-learning environments over the compiled simulation.
+
+- :class:`HuntingParallelEnv` — PettingZoo ``ParallelEnv``, one agent per hunter;
+- :class:`HuntingEnv` — Gymnasium ``Env``, one centralised agent, registered as
+  ``"usvhunt/Hunting-v0"`` when this package is imported
+  (``gymnasium.make("usvhunt/Hunting-v0", scenario=..., options=...)``);
+- :class:`PaperController` — the paper's controller as a baseline policy.
+
+Both environments step the same compiled RK4 kernel as :func:`usvhunt.simulate`; spaces,
+action scaling and the reward are documented in :mod:`usvhunt.envs.core`.
+
+Example::
+
+    from usvhunt.envs import EnvOptions, HuntingParallelEnv, PaperController
+
+    env = HuntingParallelEnv("paper-constant", EnvOptions(substeps=10))
+    policy = PaperController.from_env(env)
+    obs, infos = env.reset(seed=0)
+    while env.agents:
+        obs, rewards, terminations, truncations, infos = env.step(policy(obs))
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+from .baseline import PaperController
+from .core import OBS_NAMES, EnvOptions, HuntingCore, RewardWeights
+from .gym_env import HuntingEnv
+from .parallel import HuntingParallelEnv
+
+#: The Gymnasium id of :class:`HuntingEnv`.
+ENV_ID = "usvhunt/Hunting-v0"
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="usvhunt.envs.gym_env:HuntingEnv")
+
+__all__ = [
+    "ENV_ID",
+    "OBS_NAMES",
+    "EnvOptions",
+    "HuntingCore",
+    "HuntingEnv",
+    "HuntingParallelEnv",
+    "PaperController",
+    "RewardWeights",
+]

@@ -1,0 +1,1092 @@
+"""Monte Carlo sweeps: many randomised runs of one base scenario, chunked, resumable, on Dask.
+
+A sweep is described by a :class:`SweepSpec` (a TOML file validated by pydantic, or built by
+:func:`spec_for_scenario` from a scenario and a run count). Run ``i`` of a sweep draws all its
+randomness from ``numpy.random.SeedSequence(seed).spawn(total)[i]``, built directly as
+``SeedSequence(seed, spawn_key=(i,))`` (the same object), so a run's parameters and results do
+not depend on how the runs are chunked, on how many workers run them, or in which order.
+
+Draw order inside run ``i`` (documented so a table can be reproduced by hand):
+
+1. the grid point (no draw: from the run index, first grid parameter slowest);
+2. ``n_hunters`` if it is a parameter;
+3. every other distribution parameter, in the order the spec lists them (``hunters[*].f``
+   draws one value per hunter);
+4. the initial poses (``initial.kind = "disc"``, the default): for every hunter a radius
+   ρ with ρ² ~ U(r_min², r_max²) [m], a polar angle θ ~ U(0, 2π) and a heading
+   ψ ~ U(−π, π) [rad], drawn as three arrays of N values; the hunter starts at
+   p_p(0) + ρ (cos θ, sin θ) at rest. Parameters named ``hunters[..].x/y/psi`` win over them;
+5. the disturbance realisation (when the scenario has one), from the same generator.
+
+Runs are grouped by kernel configuration, hunter count, time grid and settling thresholds
+before batching (array shapes differ between groups), integrated with
+:func:`usvhunt.simulation.run_batch` with ``record_every=None`` (no trajectories kept), and
+turned into one table row each. Finished chunks are written to ``DIR/chunks/`` as they
+complete (temporary name, then rename); :func:`resume_sweep` skips them. A run that
+diverges is a row with ``status = "failed"`` and the reason from
+:func:`usvhunt.simulation.failure_reason`; a sampled parameter set that is not a valid
+scenario is a row with ``status = "invalid"`` and the validation message.
+
+Outputs: ``DIR/runs.parquet`` (one row per run), ``DIR/summary.json``, ``DIR/sweep.json``
+(the manifest that makes resuming possible) and figures (``settling_hist.png``,
+``success_vs_<parameter>.png``).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import copy
+import json
+import math
+import os
+import re
+import tomllib
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any, Literal
+
+import numpy as np
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from .errors import ConfigError
+from .output import atomic_path, write_json
+from .scenario import BUILTINS, get_scenario, scenario_from_dict
+
+if TYPE_CHECKING:
+    import pandas as pd
+    import pyarrow as pa
+
+#: Version of the manifest / table layout written by this module.
+FORMAT = 1
+#: Name of the manifest file in a sweep directory.
+MANIFEST = "sweep.json"
+#: Seconds to wait for an existing Dask scheduler (``scheduler=``) to answer.
+CONNECT_TIMEOUT = 10.0
+#: Prefix of the parameter columns of ``runs.parquet`` (``param.gains.k``).
+PARAM_PREFIX = "param."
+#: Default radii [m] of the initial-pose disc around the invader's start.
+DEFAULT_R_MIN, DEFAULT_R_MAX = 1.0, 10.0
+
+
+# --------------------------------------------------------------------------------------
+# The spec.
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Uniform(_Model):
+    """U(low, high): a float drawn uniformly."""
+
+    dist: Literal["uniform"]
+    low: float
+    high: float
+
+    @model_validator(mode="after")
+    def _order(self) -> Uniform:
+        if not (math.isfinite(self.low) and math.isfinite(self.high)):
+            raise ValueError(f"low and high must be finite, got {self.low!r}, {self.high!r}")
+        if self.high < self.low:
+            raise ValueError(f"high ({self.high!r}) must be >= low ({self.low!r})")
+        return self
+
+
+class Normal(_Model):
+    """N(mean, std²): a float drawn from a normal distribution."""
+
+    dist: Literal["normal"]
+    mean: float
+    std: float
+
+    @model_validator(mode="after")
+    def _spread(self) -> Normal:
+        if not (math.isfinite(self.mean) and math.isfinite(self.std)):
+            raise ValueError(f"mean and std must be finite, got {self.mean!r}, {self.std!r}")
+        if self.std < 0:
+            raise ValueError(f"std must be >= 0, got {self.std!r}")
+        return self
+
+
+Value = bool | int | float | str
+
+
+def _check_values(values: list) -> list:
+    if not values:
+        raise ValueError("values must not be empty")
+    kinds = {_column_kind(v) for v in values}
+    if len(kinds) > 1:
+        raise ValueError(f"values must be all numbers or all strings, got {values!r}")
+    for v in values:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"values must be finite, got {v!r}")
+    return values
+
+
+class Choice(_Model):
+    """One of ``values``, each with equal probability."""
+
+    dist: Literal["choice"]
+    values: list[Value]
+
+    @model_validator(mode="after")
+    def _values(self) -> Choice:
+        _check_values(self.values)
+        return self
+
+
+class Grid(_Model):
+    """Every one of ``values``: the sweep runs the Cartesian product of all grids."""
+
+    dist: Literal["grid"]
+    values: list[Value]
+
+    @model_validator(mode="after")
+    def _values(self) -> Grid:
+        _check_values(self.values)
+        return self
+
+
+Parameter = Annotated[Uniform | Normal | Choice | Grid, Field(discriminator="dist")]
+
+
+class InitialPoses(_Model):
+    """The default randomisation of the hunters' initial poses (see the module docstring).
+
+    ``kind = "disc"``: positions in the annulus r_min ≤ ρ ≤ r_max [m] around the invader's
+    start (uniform over its area), headings uniform in (−π, π], at rest.
+    ``kind = "none"``: keep the base scenario's initial states.
+    """
+
+    kind: Literal["disc", "none"] = "disc"
+    r_min: float = DEFAULT_R_MIN
+    r_max: float = DEFAULT_R_MAX
+
+    @model_validator(mode="after")
+    def _radii(self) -> InitialPoses:
+        if not (math.isfinite(self.r_min) and self.r_min > 0):
+            raise ValueError(f"r_min must be finite and > 0, got {self.r_min!r}")
+        if not (math.isfinite(self.r_max) and self.r_max >= self.r_min):
+            raise ValueError(f"r_max ({self.r_max!r}) must be finite and >= r_min")
+        return self
+
+
+class SweepSpec(_Model):
+    """A Monte Carlo sweep over one base scenario.
+
+    ``base``: a built-in scenario name or a scenario TOML path (relative to the spec file).
+    ``runs``: runs per grid point (the total is ``runs`` × the product of the grid sizes).
+    ``seed``: root of every run's :class:`numpy.random.SeedSequence`.
+    ``overrides``: fixed changes to the base, by field path (``"t_final" = 20.0``,
+    ``"gains.k" = 0.2``) or as nested tables (merged into the base; a table with a ``kind``
+    key, such as ``invader.velocity``, replaces the base's table).
+    ``parameters``: field path → distribution (``uniform``, ``normal``, ``choice``) or
+    ``grid``. Paths name any scenario field: ``gains.heading.kp``, ``invader.velocity.vx``,
+    ``disturbance.u``, ``hunters[0].x``, ``hunters[*].psi`` (one draw per hunter), and the
+    special ``n_hunters`` (integer ``choice`` or ``grid``; the hunters are then spaced
+    evenly, each a copy of base hunter ``i mod N_base``, and placed by ``initial``).
+    """
+
+    base: str
+    runs: int = Field(ge=1)
+    seed: int = Field(ge=0)
+    initial: InitialPoses = InitialPoses()
+    overrides: dict[str, Any] = Field(default_factory=dict)
+    parameters: dict[str, Parameter] = Field(default_factory=dict)
+
+    @property
+    def grid_names(self) -> list[str]:
+        """Names of the grid parameters, in spec order (the first varies slowest)."""
+        return [k for k, p in self.parameters.items() if isinstance(p, Grid)]
+
+    @property
+    def grid_points(self) -> int:
+        """Number of grid points (1 without grids)."""
+        return math.prod(len(p.values) for p in self.parameters.values() if isinstance(p, Grid))
+
+    @property
+    def total_runs(self) -> int:
+        """Total number of runs: ``runs`` × :attr:`grid_points`."""
+        return self.runs * self.grid_points
+
+
+def _format_loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("uniform", "normal", "choice", "grid"):
+            continue  # discriminator tag
+        elif isinstance(part, str) and ("." in part or "[" in part):
+            out += f"[{part!r}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out or "spec"
+
+
+def spec_from_dict(data: dict[str, Any], *, source: str = "sweep spec") -> SweepSpec:
+    """Validate plain data (as read from TOML) into a :class:`SweepSpec`.
+
+    Raises :class:`ConfigError` naming every bad field and its value.
+    """
+    try:
+        return SweepSpec.model_validate(data)
+    except pydantic.ValidationError as exc:
+        lines = []
+        for err in exc.errors():
+            where = _format_loc(tuple(err["loc"]))
+            msg = err["msg"].removeprefix("Value error, ")
+            if err["type"] == "extra_forbidden":
+                lines.append(f"{where}: unknown key (value {err.get('input')!r})")
+            elif err["type"] == "missing":
+                lines.append(f"{where}: required key is missing")
+            else:
+                lines.append(f"{where}: {msg} (got {err.get('input')!r})")
+        raise ConfigError(f"{source}: invalid sweep spec\n  " + "\n  ".join(lines)) from None
+
+
+def is_spec_file(path: str | Path) -> bool:
+    """True if ``path`` is a TOML file with a top-level ``base`` key (a sweep spec)."""
+    path = Path(path)
+    if path.suffix.lower() != ".toml" or not path.is_file():
+        return False
+    return "base" in _read_toml(path)
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read: {exc}") from None
+
+
+def load_spec(path: str | Path) -> tuple[SweepSpec, dict[str, Any]]:
+    """Read a spec file; return the spec and its base scenario as plain data."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"sweep spec file not found: {str(path)!r}")
+    spec = spec_from_dict(_read_toml(path), source=str(path))
+    base = spec.base
+    if base not in BUILTINS and not Path(base).is_absolute():
+        base = str(path.parent / base)
+    return spec, base_scenario_data(base)
+
+
+def spec_for_scenario(
+    scenario: str | Path, *, runs: int, seed: int
+) -> tuple[SweepSpec, dict[str, Any]]:
+    """The spec of a sweep without a spec file: ``scenario`` with the default initial poses."""
+    spec = spec_from_dict({"base": str(scenario), "runs": runs, "seed": seed}, source="sweep")
+    return spec, base_scenario_data(scenario)
+
+
+def base_scenario_data(name_or_path: str | Path) -> dict[str, Any]:
+    """The scenario (built-in name or TOML file) as JSON-ready plain data."""
+    sc = get_scenario(name_or_path)
+    if sc.invader.model != "harmonic":
+        raise ConfigError(
+            f"base ({str(name_or_path)!r}): a FunctionVelocity invader cannot be swept "
+            "(it is Python code, not data)"
+        )
+    return json.loads(json.dumps(asdict(sc)))
+
+
+# --------------------------------------------------------------------------------------
+# Field paths.
+
+_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+|\*)\])?")
+
+
+def _parse_path(path: str) -> list[str | int]:
+    """``"hunters[*].psi"`` → ``["hunters", "*", "psi"]``; raises ConfigError when malformed."""
+    out: list[str | int] = []
+    for part in path.split("."):
+        m = _TOKEN.fullmatch(part)
+        if m is None:
+            raise ConfigError(f"parameters[{path!r}]: not a field path (bad part {part!r})")
+        out.append(m.group(1))
+        if m.group(2) is not None:
+            out.append("*" if m.group(2) == "*" else int(m.group(2)))
+    return out
+
+
+def _is_per_hunter(path: str) -> bool:
+    return "[*]" in path
+
+
+def _set_path(data: dict, path: str, value: Any) -> None:
+    """Set ``value`` at ``path`` in nested scenario data (``*`` takes a list, one per item)."""
+    keys = _parse_path(path)
+    _set(data, keys, value, path, "")
+
+
+def _set(node: Any, keys: list, value: Any, path: str, where: str) -> None:
+    key, rest = keys[0], keys[1:]
+    if key == "*":
+        if not isinstance(node, list):
+            raise ConfigError(f"parameters[{path!r}]: {where or 'scenario'} is not a list")
+        values = list(value)
+        if len(values) != len(node):
+            raise ConfigError(
+                f"parameters[{path!r}]: {len(values)} values for {len(node)} items of {where}"
+            )
+        for i, v in enumerate(values):
+            if rest:
+                _set(node[i], rest, v, path, f"{where}[{i}]")
+            else:
+                node[i] = v
+        return
+    if isinstance(key, int):
+        if not isinstance(node, list) or not (0 <= key < len(node)):
+            n = len(node) if isinstance(node, list) else 0
+            raise ConfigError(f"parameters[{path!r}]: {where}[{key}] does not exist ({n} items)")
+    else:
+        if not isinstance(node, dict) or key not in node:
+            known = ", ".join(sorted(node)) if isinstance(node, dict) else "none"
+            here = f"{where}.{key}" if where else key
+            raise ConfigError(
+                f"parameters[{path!r}]: no scenario field {here!r} (fields here: {known})"
+            )
+    sub = f"{where}[{key}]" if isinstance(key, int) else (f"{where}.{key}" if where else key)
+    if rest:
+        _set(node[key], rest, value, path, sub)
+    else:
+        node[key] = value
+
+
+def _merge(base: dict, override: dict, prefix: str = "") -> None:
+    """Apply ``overrides``: dotted keys set a path; nested tables merge (``kind`` replaces)."""
+    for key, value in override.items():
+        path = f"{prefix}.{key}" if prefix else key
+        if "." in key or "[" in key:
+            _set_path(base, path, value)
+            continue
+        if key not in base:
+            known = ", ".join(sorted(base))
+            raise ConfigError(f"overrides[{path!r}]: no scenario field {path!r} (known: {known})")
+        if isinstance(value, dict) and isinstance(base[key], dict) and "kind" not in value:
+            _merge(base[key], value, path)
+        else:
+            base[key] = copy.deepcopy(value)
+
+
+# --------------------------------------------------------------------------------------
+# The plan: spec + base, validated together, and the per-run sampling.
+
+
+def _column_kind(value: Any) -> str:
+    if isinstance(value, str):
+        return "string"
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, int):
+        return "int"
+    return "float"
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A validated spec with its base scenario data: everything a worker needs for a chunk."""
+
+    spec: SweepSpec
+    base: dict[str, Any]
+    _base_overridden: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        data = copy.deepcopy(self.base)
+        _merge(data, self.spec.overrides)
+        if isinstance(data.get("gains"), str):  # a preset name: expand so gains.* can be set
+            from .autopilot import gains_preset
+
+            data["gains"] = asdict(gains_preset(data["gains"]))
+        self._base_overridden.update(data)
+        self._validate()
+
+    @property
+    def total_runs(self) -> int:
+        """Number of runs of the sweep."""
+        return self.spec.total_runs
+
+    def _validate(self) -> None:
+        spec = self.spec
+        params = spec.parameters
+        n_base = len(self._base_overridden["hunters"])
+        if "n_hunters" in params:
+            p = params["n_hunters"]
+            if not isinstance(p, Choice | Grid) or not all(
+                _column_kind(v) == "int" and v >= 1 for v in p.values
+            ):
+                raise ConfigError(
+                    "parameters['n_hunters']: needs dist = 'choice' or 'grid' with integer "
+                    f"values >= 1, got {p.model_dump()!r}"
+                )
+            if spec.initial.kind == "none":
+                raise ConfigError(
+                    "parameters['n_hunters']: sweeping the number of hunters needs "
+                    "initial.kind = 'disc' to place them (got initial.kind = 'none')"
+                )
+            n_min = min(p.values)
+        else:
+            n_min = n_base
+        for path, p in params.items():
+            if path == "n_hunters":
+                continue
+            keys = _parse_path(path)
+            if _is_per_hunter(path) and isinstance(p, Choice | Grid):
+                if any(_column_kind(v) not in ("int", "float") for v in p.values):
+                    raise ConfigError(
+                        f"parameters[{path!r}]: per-hunter values must be numbers, got {p.values!r}"
+                    )
+            if (
+                len(keys) >= 2
+                and keys[0] == "hunters"
+                and isinstance(keys[1], int)
+                and keys[1] >= n_min
+            ):
+                raise ConfigError(
+                    f"parameters[{path!r}]: hunter {keys[1]} does not exist in every run "
+                    f"(the fewest hunters is {n_min})"
+                )
+        _check_overlaps(list(params), _override_paths(spec.overrides))
+        # Probe run 0: every path must resolve. Without random draws its scenario must also
+        # be valid (with draws, an invalid sample is a row with status "invalid").
+        _, data = self.sample(0)
+        problem = _scenario_problem(data)
+        deterministic = spec.initial.kind == "none" and all(
+            isinstance(p, Grid) for p in params.values()
+        )
+        if problem is not None and deterministic:
+            raise ConfigError(f"sweep: run 0 is not a valid scenario: {problem}")
+
+    def parameter_columns(self) -> dict[str, str]:
+        """Column name → kind (float, int, string, bool, list) of each parameter."""
+        out = {}
+        for path, p in self.spec.parameters.items():
+            if _is_per_hunter(path):
+                out[path] = "list"
+            elif isinstance(p, Uniform | Normal):
+                out[path] = "float"
+            else:
+                kinds = {_column_kind(v) for v in p.values}
+                out[path] = "float" if kinds == {"int", "float"} else kinds.pop()
+        return out
+
+    def grid_values(self, run: int) -> dict[str, Any]:
+        """The grid parameters' values of run ``run`` (first grid parameter slowest)."""
+        spec = self.spec
+        point = run // spec.runs
+        grids = [(k, spec.parameters[k].values) for k in spec.grid_names]
+        out = {}
+        for name, values in reversed(grids):
+            point, j = divmod(point, len(values))
+            out[name] = values[j]
+        return {name: out[name] for name, _ in grids}
+
+    def sample(self, run: int) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Run ``run``'s sampled parameters and its scenario data (not yet validated).
+
+        Also returns, under the key ``"_rng"`` of the parameters, the generator whose next
+        draws make the disturbance (step 5 of the module docstring).
+        """
+        if not 0 <= run < self.total_runs:
+            raise ConfigError(f"run index {run!r} is outside 0..{self.total_runs - 1}")
+        spec = self.spec
+        rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(run,)))
+        data = copy.deepcopy(self._base_overridden)
+        values: dict[str, Any] = dict(self.grid_values(run))
+        params = spec.parameters
+        if "n_hunters" in params and not isinstance(params["n_hunters"], Grid):
+            values["n_hunters"] = _draw(params["n_hunters"], rng, None)
+        if "n_hunters" in params:
+            n = int(values["n_hunters"])
+            base_h = data["hunters"]
+            data["hunters"] = [
+                {**copy.deepcopy(base_h[i % len(base_h)]), "alpha_d": None} for i in range(n)
+            ]
+        n = len(data["hunters"])
+        for path, p in params.items():
+            if path == "n_hunters" or isinstance(p, Grid):
+                continue
+            values[path] = _draw(p, rng, n if _is_per_hunter(path) else None)
+        poses = None
+        if spec.initial.kind == "disc":
+            r2 = rng.uniform(spec.initial.r_min**2, spec.initial.r_max**2, n)
+            theta = rng.uniform(0.0, 2.0 * math.pi, n)
+            psi = rng.uniform(-math.pi, math.pi, n)
+            xp, yp = float(data["invader"]["x"]), float(data["invader"]["y"])
+            rho = np.sqrt(r2)
+            poses = (xp + rho * np.cos(theta), yp + rho * np.sin(theta), psi)
+            for i, h in enumerate(data["hunters"]):
+                h.update(x=float(poses[0][i]), y=float(poses[1][i]), psi=float(poses[2][i]))
+                h.update(u=0.0, v=0.0, r=0.0)
+        for path in params:
+            if path != "n_hunters":
+                _set_path(data, path, values[path])
+        values["_rng"] = rng
+        return values, data
+
+
+def _override_paths(overrides: dict[str, Any], prefix: str = "") -> list[str]:
+    out = []
+    for key, value in overrides.items():
+        path = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict) and "kind" not in value:
+            out += _override_paths(value, path)
+        else:
+            out.append(path)
+    return out
+
+
+def _check_overlaps(params: list[str], overrides: list[str]) -> None:
+    """Refuse parameters that would silently overwrite each other or an override."""
+
+    def norm(path: str) -> str:
+        return re.sub(r"\[\d+\]", "[*]", path)
+
+    def covers(a: str, b: str) -> bool:  # setting a also sets (part of) b
+        a, b = norm(a), norm(b)
+        return a == b or b.startswith(a + ".") or b.startswith(a + "[")
+
+    for i, a in enumerate(params):
+        for b in params[i + 1 :]:
+            if covers(a, b) or covers(b, a):
+                raise ConfigError(
+                    f"parameters[{a!r}] and parameters[{b!r}] set the same scenario field"
+                )
+        for b in overrides:
+            if covers(a, b):
+                raise ConfigError(
+                    f"parameters[{a!r}] would overwrite overrides[{b!r}]; drop one of them"
+                )
+
+
+def _draw(p: Parameter, rng: np.random.Generator, n: int | None) -> Any:
+    if isinstance(p, Uniform):
+        v = rng.uniform(p.low, p.high, n)
+    elif isinstance(p, Normal):
+        v = rng.normal(p.mean, p.std, n)
+    else:
+        idx = rng.integers(len(p.values), size=n)
+        return [p.values[int(i)] for i in idx] if n is not None else p.values[int(idx)]
+    return [float(x) for x in v] if n is not None else float(v)
+
+
+def _scenario_problem(data: dict[str, Any]) -> str | None:
+    try:
+        scenario_from_dict(data, source="run")
+    except ConfigError as exc:
+        return str(exc)
+    return None
+
+
+# --------------------------------------------------------------------------------------
+# One chunk of runs (this is what a Dask worker executes).
+
+_METRIC_FLOATS = (
+    "t_final",
+    "settling_time_s",
+    "max_final_distance_error_m",
+    "max_final_bearing_error_rad",
+    "heading_spread_rad",
+    "course_error_rad",
+    "min_separation_m",
+    "peak_surge_force",
+    "peak_yaw_moment",
+)
+_METRIC_LISTS = ("final_distance_error_m", "final_bearing_error_rad", "final_spacing_rad")
+
+
+def table_schema(plan: SweepPlan) -> pa.Schema:
+    """The pyarrow schema of ``runs.parquet`` for ``plan`` (fixed, so chunks concatenate)."""
+    import pyarrow as pa
+
+    kinds = {
+        "float": pa.float64(),
+        "int": pa.int64(),
+        "string": pa.string(),
+        "bool": pa.bool_(),
+        "list": pa.list_(pa.float64()),
+    }
+    fields = [
+        pa.field("run", pa.int64(), nullable=False),
+        pa.field("status", pa.string(), nullable=False),
+        pa.field("failure", pa.string()),
+        pa.field("settled", pa.bool_(), nullable=False),
+    ]
+    for name, kind in plan.parameter_columns().items():
+        fields.append(pa.field(PARAM_PREFIX + name, kinds[kind]))
+    for name in ("init_x", "init_y", "init_psi"):
+        fields.append(pa.field(name, pa.list_(pa.float64())))
+    fields += [pa.field("hunters", pa.int64()), pa.field("gains", pa.string())]
+    fields += [pa.field(name, pa.float64()) for name in _METRIC_FLOATS]
+    fields += [pa.field(name, pa.list_(pa.float64())) for name in _METRIC_LISTS]
+    return pa.schema(fields)
+
+
+def _finite_or_none(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def run_chunk(plan: SweepPlan, start: int, stop: int, threads: int = 1) -> pa.Table:
+    """Simulate runs ``start`` … ``stop − 1`` of ``plan``; return their rows as a pyarrow Table.
+
+    ``threads`` > 1 runs each batch on that many numba threads (only where one task runs per
+    process: numba's default threading layer must not be entered from two threads at once).
+    """
+    import pyarrow as pa
+
+    from .metrics import final_metrics
+    from .simulation import failure_reason, run_batch, scenario_arrays, stack_arrays
+
+    rows: dict[int, dict[str, Any]] = {}
+    groups: dict[tuple, list] = {}
+    for run in range(start, stop):
+        values, data = plan.sample(run)
+        rng = values.pop("_rng")
+        row: dict[str, Any] = {"run": run, "status": "ok", "failure": None, "settled": False}
+        row.update({PARAM_PREFIX + k: v for k, v in values.items()})
+        rows[run] = row
+        try:
+            sc = scenario_from_dict(data, source=f"run {run}")
+        except ConfigError as exc:
+            row.update(status="invalid", failure=str(exc))
+            continue
+        row["init_x"] = [h.x for h in sc.hunters]
+        row["init_y"] = [h.y for h in sc.hunters]
+        row["init_psi"] = [h.psi for h in sc.hunters]
+        row.update(hunters=sc.n_hunters, gains=sc.gains_label, t_final=sc.t_final)
+        arrays = scenario_arrays(sc, disturbance_rng=rng)
+        key = (
+            sc.kernel_config(),
+            sc.n_hunters,
+            sc.dt,
+            sc.n_steps,
+            sc.settling.distance,
+            sc.settling.bearing,
+        )
+        groups.setdefault(key, []).append((run, arrays))
+    for (config, _, dt, n_steps, tol_l, tol_a), members in groups.items():
+        out = run_batch(
+            config,
+            stack_arrays([a for _, a in members]),
+            dt=dt,
+            n_steps=n_steps,
+            record_every=None,
+            tol=(tol_l, tol_a),
+            parallel=threads > 1,
+            threads=threads,
+        )
+        from .metrics import settling_time
+
+        for b, (run, _) in enumerate(members):
+            row = rows[run]
+            reason = failure_reason(out.status[b], dt)
+            if reason is not None:
+                row.update(status="failed", failure=reason)
+                continue
+            # One run at a time, so numpy's kernels see the same shapes whatever the chunking.
+            final = final_metrics(out.hunters[-1, b], out.signals[-1, b], out.invader[-1, b])
+            settle = settling_time(int(out.status[b, 3]), dt, n_steps)
+            row.update(
+                settled=settle is not None,
+                settling_time_s=settle,
+                max_final_distance_error_m=float(final["final_distance_error_m"].max()),
+                max_final_bearing_error_rad=float(final["final_bearing_error_rad"].max()),
+                heading_spread_rad=float(final["heading_spread_rad"]),
+                course_error_rad=float(final["course_error_rad"]),
+                min_separation_m=_finite_or_none(out.stats[b, 0]),
+                peak_surge_force=float(out.stats[b, 1]),
+                peak_yaw_moment=float(out.stats[b, 2]),
+                **{name: [float(x) for x in final[name]] for name in _METRIC_LISTS},
+            )
+    ordered = [rows[run] for run in range(start, stop)]
+    return pa.Table.from_pylist(ordered, schema=table_schema(plan))
+
+
+# --------------------------------------------------------------------------------------
+# Driving a sweep: chunks, executors, files.
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What :func:`run_sweep` returns: where it wrote, the table, and what it computed.
+
+    ``table`` is a pandas DataFrame of ``runs.parquet``; ``computed`` and ``skipped``
+    count chunks computed now and found finished on disk (resume).
+    """
+
+    out: Path
+    table: Any
+    summary: dict[str, Any]
+    computed: int
+    skipped: int
+    figures: list[Path]
+
+
+def chunk_bounds(total: int, chunk_size: int) -> list[tuple[int, int]]:
+    """``[(start, stop), …]`` covering ``range(total)`` in pieces of ``chunk_size`` runs."""
+    return [(s, min(s + chunk_size, total)) for s in range(0, total, chunk_size)]
+
+
+def _chunk_path(out: Path, k: int) -> Path:
+    return out / "chunks" / f"chunk-{k:06d}.parquet"
+
+
+def _default_chunk_size(total: int, parallelism: int) -> int:
+    return max(1, min(1000, math.ceil(total / (4 * max(1, parallelism)))))
+
+
+def _cpu_count() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _write_chunk(out: Path, k: int, table) -> None:
+    import pyarrow.parquet as pq
+
+    with atomic_path(_chunk_path(out, k)) as tmp:
+        pq.write_table(table, tmp)
+
+
+def _finished_chunks(out: Path, bounds: Sequence[tuple[int, int]], schema) -> set[int]:
+    """Chunk indices whose file is complete (readable, right rows); temporaries removed."""
+    import pyarrow.parquet as pq
+
+    done = set()
+    folder = out / "chunks"
+    if not folder.is_dir():
+        return done
+    for tmp in folder.glob(".chunk-*"):
+        tmp.unlink(missing_ok=True)  # left by a killed process mid-write
+    for k, (start, stop) in enumerate(bounds):
+        path = _chunk_path(out, k)
+        if not path.is_file():
+            continue
+        try:
+            t = pq.read_table(path)
+        except Exception:  # a damaged file is recomputed
+            path.unlink(missing_ok=True)
+            continue
+        if t.schema.equals(schema) and t.num_rows == stop - start:
+            done.add(k)
+        else:
+            path.unlink(missing_ok=True)
+    return done
+
+
+class _Inline:
+    """Runs chunks one after another in this process (``workers = 0``)."""
+
+    def __init__(self, threads: int):
+        self.threads = threads
+
+    def run(self, plan: SweepPlan, todo: list[tuple[int, int, int]]) -> Iterator[tuple]:
+        for k, start, stop in todo:
+            yield k, run_chunk(plan, start, stop, self.threads)
+
+    def close(self) -> None:
+        pass
+
+
+class _Dask:
+    """Sends chunks to a Dask cluster through its ``concurrent.futures`` executor."""
+
+    def __init__(self, *, workers: int | None, scheduler: str | None, threads: int):
+        import logging
+
+        from distributed import Client, LocalCluster
+
+        self.cluster = None
+        if scheduler is not None:
+            try:
+                self.client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ConfigError(f"--scheduler {scheduler!r}: cannot connect: {exc}") from None
+        else:
+            n = _cpu_count() if workers is None else workers
+            self.cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+                env={"NUMBA_NUM_THREADS": str(max(1, threads)), "OMP_NUM_THREADS": "1"},
+            )
+            self.client = Client(self.cluster)
+        self.threads = threads
+
+    def run(self, plan: SweepPlan, todo: list[tuple[int, int, int]]) -> Iterator[tuple]:
+        executor = self.client.get_executor(pure=False)
+        futures = {
+            executor.submit(run_chunk, plan, start, stop, self.threads): k
+            for k, start, stop in todo
+        }
+        try:
+            for fut in concurrent.futures.as_completed(futures):
+                yield futures[fut], fut.result()
+        finally:
+            for fut in futures:
+                fut.cancel()
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _manifest(plan: SweepPlan, chunk_size: int) -> dict[str, Any]:
+    from . import __version__
+
+    return {
+        "format": FORMAT,
+        "usvhunt_version": __version__,
+        "spec": plan.spec.model_dump(mode="json"),
+        "base_scenario": plan.base,
+        "total_runs": plan.total_runs,
+        "chunk_size": chunk_size,
+    }
+
+
+def run_sweep(
+    spec: SweepSpec,
+    base: dict[str, Any],
+    out: str | Path,
+    *,
+    chunk_size: int | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    threads: int | None = None,
+    progress: Callable[[int], None] | None = None,
+    figures: bool = True,
+) -> SweepResult:
+    """Run a sweep into the directory ``out`` (which must not already hold a sweep).
+
+    ``workers``: None (default) a Dask ``LocalCluster`` with one single-threaded worker
+    process per core; 0 in this process; N a LocalCluster of N workers. ``scheduler``
+    (``"tcp://host:port"``) sends the chunks to an existing Dask cluster instead.
+    ``threads``: numba threads per chunk (default: all cores in-process, 1 on Dask, so
+    workers × threads never exceeds the cores). ``chunk_size``: runs per chunk (default:
+    about four chunks per worker, at most 1000). ``progress(n)`` is called with the number
+    of runs of each finished chunk.
+    """
+    out = Path(out)
+    if (out / MANIFEST).exists():
+        raise ConfigError(
+            f"--out {str(out)!r} already holds a sweep; resume it with --resume {str(out)!r} "
+            "or choose another directory"
+        )
+    plan = SweepPlan(spec, base)
+    parallelism = _cpu_count() if workers is None else max(1, workers)
+    if chunk_size is None:
+        chunk_size = _default_chunk_size(plan.total_runs, parallelism)
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise ConfigError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    write_json(out / MANIFEST, _manifest(plan, chunk_size))
+    return _execute(
+        plan, out, chunk_size, workers, scheduler, threads, progress, figures, resumed=False
+    )
+
+
+def _read_manifest(out: Path) -> dict[str, Any]:
+    path = out / MANIFEST
+    if not path.is_file():
+        raise ConfigError(f"--resume {str(out)!r}: no {MANIFEST} there (not a sweep directory)")
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{path}: unreadable manifest: {exc}") from None
+    if manifest.get("format") != FORMAT:
+        raise ConfigError(
+            f"{path}: format {manifest.get('format')!r} is not {FORMAT} (written by another "
+            "usvhunt version)"
+        )
+    return manifest
+
+
+def resume_total(out: str | Path) -> int:
+    """Total number of runs of the sweep in ``out`` (from its manifest)."""
+    return int(_read_manifest(Path(out))["total_runs"])
+
+
+def resume_sweep(
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    threads: int | None = None,
+    progress: Callable[[int], None] | None = None,
+    figures: bool = True,
+) -> SweepResult:
+    """Finish the sweep in ``out``: compute only the chunks not on disk, then write outputs.
+
+    The spec, base scenario and chunking come from ``out/sweep.json``; the final table
+    equals that of an uninterrupted run.
+    """
+    out = Path(out)
+    manifest = _read_manifest(out)
+    spec = spec_from_dict(manifest["spec"], source=str(out / MANIFEST))
+    plan = SweepPlan(spec, manifest["base_scenario"])
+    chunk_size = int(manifest["chunk_size"])
+    return _execute(
+        plan, out, chunk_size, workers, scheduler, threads, progress, figures, resumed=True
+    )
+
+
+def _execute(
+    plan, out, chunk_size, workers, scheduler, threads, progress, figures, *, resumed
+) -> SweepResult:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if workers is not None and (isinstance(workers, bool) or workers < 0):
+        raise ConfigError(f"workers must be >= 0, got {workers!r}")
+    if threads is not None and (isinstance(threads, bool) or threads < 1):
+        raise ConfigError(f"threads must be >= 1, got {threads!r}")
+    bounds = chunk_bounds(plan.total_runs, chunk_size)
+    schema = table_schema(plan)
+    done = _finished_chunks(out, bounds, schema) if resumed else set()
+    if progress is not None and done:
+        progress(sum(bounds[k][1] - bounds[k][0] for k in done))
+    todo = [(k, s, e) for k, (s, e) in enumerate(bounds) if k not in done]
+    computed = 0
+    if todo:
+        in_process = workers == 0 and scheduler is None
+        if in_process:
+            runner: _Inline | _Dask = _Inline(threads or _cpu_count())
+        else:
+            runner = _Dask(workers=workers, scheduler=scheduler, threads=threads or 1)
+        try:
+            for k, table in runner.run(plan, todo):
+                _write_chunk(out, k, table)
+                computed += 1
+                if progress is not None:
+                    progress(table.num_rows)
+        finally:
+            runner.close()
+    tables = [pq.read_table(_chunk_path(out, k)) for k in range(len(bounds))]
+    table = pa.concat_tables(tables)
+    with atomic_path(out / "runs.parquet") as tmp:
+        pq.write_table(table, tmp)
+    frame = table.to_pandas()
+    summary = summarize(frame, plan)
+    write_json(out / "summary.json", summary)
+    written = sweep_figures(frame, plan, out) if figures else []
+    return SweepResult(out, frame, summary, computed, len(done), written)
+
+
+# --------------------------------------------------------------------------------------
+# Summary and figures.
+
+
+def _none_if_nan(x: Any) -> Any:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def summarize(frame: pd.DataFrame, plan: SweepPlan) -> dict[str, Any]:
+    """The summary.json dictionary of a runs table (pandas DataFrame)."""
+    n = len(frame)
+    ok = frame[frame["status"] == "ok"]
+    settled = ok[ok["settled"]]
+    settle = settled["settling_time_s"].to_numpy(dtype=float)
+    qs = (0.05, 0.25, 0.5, 0.75, 0.95)
+    quantiles = (
+        {f"q{round(q * 100):02d}": float(np.quantile(settle, q)) for q in qs}
+        | {"min": float(settle.min()), "max": float(settle.max())}
+        if settle.size
+        else None
+    )
+
+    def worst(column: str, largest: bool = True) -> dict[str, Any] | None:
+        values = ok[column].dropna()
+        if values.empty:
+            return None
+        idx = values.idxmax() if largest else values.idxmin()
+        return {"value": float(values[idx]), "run": int(ok.loc[idx, "run"])}
+
+    failures = frame[frame["status"] != "ok"]
+    spec = plan.spec
+    return {
+        "base": plan.base["name"],
+        "seed": spec.seed,
+        "runs": n,
+        "ok": len(ok),
+        "failed": int((frame["status"] == "failed").sum()),
+        "invalid": int((frame["status"] == "invalid").sum()),
+        "settled": len(settled),
+        "success_rate": len(settled) / n if n else None,
+        "settling_criterion": plan._base_overridden["settling"],
+        "settling_time_s": quantiles,
+        "worst_final_distance_error_m": worst("max_final_distance_error_m"),
+        "worst_final_bearing_error_rad": worst("max_final_bearing_error_rad"),
+        "min_separation_m": worst("min_separation_m", largest=False),
+        "failures": [
+            {"run": int(r.run), "status": r.status, "reason": r.failure}
+            for r in failures.head(20).itertuples()
+        ],
+        "parameters": list(spec.parameters),
+    }
+
+
+def _scalar_parameters(plan: SweepPlan) -> list[str]:
+    return [
+        name
+        for name, kind in plan.parameter_columns().items()
+        if kind in ("float", "int", "string", "bool")
+    ]
+
+
+def sweep_figures(frame: pd.DataFrame, plan: SweepPlan, out: str | Path) -> list[Path]:
+    """Write ``settling_hist.png`` and one ``success_vs_<parameter>.png`` per scalar parameter."""
+    import matplotlib.pyplot as plt
+
+    from .plots import save_figure
+
+    out = Path(out)
+    written = []
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ok = frame[(frame["status"] == "ok") & frame["settled"]]
+    settle = ok["settling_time_s"].to_numpy(dtype=float)
+    if settle.size:
+        ax.hist(settle, bins=min(50, max(5, int(math.sqrt(settle.size)))), color="tab:blue")
+    ax.set_xlabel("settling time [s]")
+    ax.set_ylabel("runs")
+    ax.set_title(f"{len(ok)} of {len(frame)} runs settled")
+    written.append(save_figure(fig, out / "settling_hist.png"))
+    for name in _scalar_parameters(plan):
+        col = frame[PARAM_PREFIX + name]
+        success = (frame["status"] == "ok") & frame["settled"]
+        fig, ax = plt.subplots(figsize=(6, 4))
+        values = col.dropna()
+        distinct = values.unique()
+        if len(distinct) <= 12 or plan.parameter_columns()[name] in ("string", "bool"):
+            labels = sorted(distinct, key=lambda v: (str(type(v)), v))
+            rates = [float(success[col == v].mean()) for v in labels]
+            ax.bar([str(v) for v in labels], rates, color="tab:green")
+        else:
+            edges = np.quantile(values.to_numpy(dtype=float), np.linspace(0, 1, 11))
+            edges = np.unique(edges)
+            which = np.clip(np.searchsorted(edges, col.to_numpy(dtype=float), "right") - 1, 0, None)
+            which = np.minimum(which, len(edges) - 2)
+            centres, rates = [], []
+            for j in range(len(edges) - 1):
+                sel = which == j
+                if sel.any():
+                    centres.append(0.5 * (edges[j] + edges[j + 1]))
+                    rates.append(float(success[sel].mean()))
+            ax.plot(centres, rates, "o-", color="tab:green")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel(name)
+        ax.set_ylabel("success rate (settled)")
+        safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+        written.append(save_figure(fig, out / f"success_vs_{safe}.png"))
+    return written

@@ -1,0 +1,69 @@
+"""``usvhunt bench``: the figures it reports, and the engine against the plain-Python loop.
+
+No timing is asserted here; speed is measured by ``benchmarks/`` and docs/performance.md.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from usvhunt.bench import bench, bench_arrays, load_baseline
+from usvhunt.cli import main
+from usvhunt.engine import KernelConfig
+from usvhunt.errors import ConfigError
+from usvhunt.simulation import run_batch
+
+KEYS = {"vehicle_steps_per_s", "batch", "steps", "threads", "compile_s",
+        "baseline_vehicle_steps_per_s"}  # fmt: skip
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_engine_equals_the_plain_python_loop(parallel):
+    baseline = load_baseline()
+    assert baseline is not None
+    arrays = bench_arrays(3, np.random.default_rng(1))
+    steps = 400
+    out = run_batch(KernelConfig(), arrays, dt=0.01, n_steps=steps, record_every=None,
+                    parallel=parallel, threads=2 if parallel else None)  # fmt: skip
+    inputs = baseline.paper_constant_inputs()
+    for b in range(arrays.batch):
+        inputs["hunters"] = arrays.hunters[b].tolist()
+        ref = np.array(baseline.run_scenario(n_steps=steps, **inputs))
+        np.testing.assert_allclose(out.final.hunters[b], ref, rtol=0, atol=1e-9)
+        assert np.abs(ref[:, :2] - arrays.hunters[b, :, :2]).max() > 0.1  # it moved
+
+
+def test_bench_reports_the_documented_figures():
+    result = bench(batch=2, steps=20, threads=1, baseline_steps=5, min_time=0.0)
+    assert KEYS <= set(result)
+    assert (result["batch"], result["steps"], result["threads"]) == (2, 20, 1)
+    assert result["vehicle_steps_per_s"] == pytest.approx(2 * 3 * 20 / result["wall_s"])
+    assert result["vehicle_steps_per_s"] > 0 and result["baseline_vehicle_steps_per_s"] > 0
+    assert result["compile_s"] >= 0 and result["peak_rss_mb"] > 0
+
+
+def test_bench_arrays_are_seeded_copies_of_paper_constant():
+    a = bench_arrays(4, np.random.default_rng(3))
+    b = bench_arrays(4, np.random.default_rng(3))
+    assert a.hunters.shape == (4, 3, 8)
+    assert np.array_equal(a.hunters, b.hunters)
+    assert not np.array_equal(a.hunters[0], a.hunters[1])
+    assert np.array_equal(a.gains[0], a.gains[3])
+
+
+@pytest.mark.parametrize(("kw", "field"), [({"batch": 0}, "batch"), ({"steps": 0}, "steps"),
+                                           ({"threads": 0}, "threads")])  # fmt: skip
+def test_bench_refuses_bad_sizes(kw, field):
+    with pytest.raises(ConfigError, match=field):
+        bench(**{"batch": 1, "steps": 1, **kw})
+
+
+def test_cli_bench_json(capsys):
+    assert main(["bench", "--batch", "2", "--steps", "10", "--threads", "1", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert KEYS <= set(result)
+    assert main(["bench", "--batch", "1", "--steps", "10", "--threads", "1"]) == 0
+    assert "vehicle-steps/s" in capsys.readouterr().out

@@ -1,0 +1,364 @@
+"""Monte Carlo sweeps: spec validation, reproducibility, failures, resume, outputs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from usvhunt import sweep
+from usvhunt.cli import main
+from usvhunt.errors import ConfigError
+
+SHORT = {"t_final": 5.0}
+
+
+def make(data: dict) -> tuple[sweep.SweepSpec, dict]:
+    spec = sweep.spec_from_dict({"base": "paper-constant", **data})
+    return spec, sweep.base_scenario_data(spec.base)
+
+
+def run(tmp_path, name, data, **kw):
+    spec, base = make(data)
+    kw.setdefault("workers", 0)
+    kw.setdefault("threads", 1)  # one kernel variant (serial) for most tests: less compiling
+    kw.setdefault("figures", False)
+    return sweep.run_sweep(spec, base, tmp_path / name, **kw)
+
+
+def table(result):
+    return pq.read_table(result.out / "runs.parquet")
+
+
+# --- seeds -----------------------------------------------------------------------------
+
+
+def test_run_streams_are_seedsequence_spawn_children():
+    children = np.random.SeedSequence(7).spawn(5)
+    for i, child in enumerate(children):
+        direct = np.random.SeedSequence(7, spawn_key=(i,))
+        assert np.array_equal(direct.generate_state(8), child.generate_state(8))
+
+
+def test_sampling_depends_only_on_seed_and_run_index():
+    spec, base = make(
+        {
+            "runs": 10,
+            "seed": 3,
+            "parameters": {"gains.k": {"dist": "uniform", "low": 0.05, "high": 0.2}},
+        }
+    )
+    plan = sweep.SweepPlan(spec, base)
+    a = [plan.sample(i)[1] for i in (7, 2, 7)]
+    assert a[0] == a[2]
+    assert a[0] != a[1]
+    other = sweep.SweepPlan(spec.model_copy(update={"seed": 4}), base)
+    assert other.sample(7)[1] != a[0]
+
+
+def test_default_initial_poses_follow_documented_disc():
+    spec, base = make({"runs": 200, "seed": 0})
+    plan = sweep.SweepPlan(spec, base)
+    xp, yp = base["invader"]["x"], base["invader"]["y"]
+    radii, headings = [], []
+    for i in range(200):
+        _, data = plan.sample(i)
+        for h in data["hunters"]:
+            radii.append(np.hypot(h["x"] - xp, h["y"] - yp))
+            headings.append(h["psi"])
+            assert h["u"] == h["v"] == h["r"] == 0.0
+    radii = np.array(radii)
+    assert radii.min() >= sweep.DEFAULT_R_MIN and radii.max() <= sweep.DEFAULT_R_MAX
+    assert -np.pi <= min(headings) and max(headings) <= np.pi
+    # area-uniform: half the points inside the radius that halves the annulus' area
+    r_half = np.sqrt(0.5 * (sweep.DEFAULT_R_MIN**2 + sweep.DEFAULT_R_MAX**2))
+    assert 0.4 < np.mean(radii < r_half) < 0.6
+
+
+# --- spec validation -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("data", "needles"),
+    [
+        ({"runs": 0, "seed": 1}, ["runs", "0"]),
+        ({"runs": 2, "seed": -1}, ["seed", "-1"]),
+        ({"runs": 2, "seed": 1, "colour": "red"}, ["colour", "red"]),
+        (
+            {
+                "runs": 2,
+                "seed": 1,
+                "parameters": {"gains.k": {"dist": "uniform", "low": 2, "high": 1}},
+            },
+            ["gains.k", "high"],
+        ),
+        (
+            {
+                "runs": 2,
+                "seed": 1,
+                "parameters": {"gains.k": {"dist": "normal", "mean": 0.1, "std": -1}},
+            },
+            ["gains.k", "std", "-1"],
+        ),
+        (
+            {"runs": 2, "seed": 1, "parameters": {"gains.k": {"dist": "gamma"}}},
+            ["gains.k", "gamma"],
+        ),
+        (
+            {"runs": 2, "seed": 1, "parameters": {"gains.k": {"dist": "choice", "values": []}}},
+            ["gains.k", "empty"],
+        ),
+        (
+            {
+                "runs": 2,
+                "seed": 1,
+                "parameters": {"gains.k": {"dist": "choice", "values": [1, "a"]}},
+            },
+            ["gains.k", "'a'"],
+        ),
+        ({"runs": 2, "seed": 1, "initial": {"r_min": 5, "r_max": 2}}, ["initial", "r_max", "2"]),
+    ],
+)
+def test_spec_errors_name_field_and_value(data, needles):
+    with pytest.raises(ConfigError) as err:
+        make(data)
+    for needle in needles:
+        assert needle in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("parameters", "needles"),
+    [
+        ({"gains.kk": {"dist": "uniform", "low": 0, "high": 1}}, ["gains.kk", "kk"]),
+        ({"hunters[5].x": {"dist": "uniform", "low": 0, "high": 1}}, ["hunters[5].x", "5"]),
+        ({"n_hunters": {"dist": "uniform", "low": 2, "high": 4}}, ["n_hunters", "integer"]),
+        ({"n_hunters": {"dist": "choice", "values": [2.5]}}, ["n_hunters", "2.5"]),
+        ({"gains..k": {"dist": "uniform", "low": 0, "high": 1}}, ["gains..k"]),
+    ],
+)
+def test_unknown_paths_are_refused(parameters, needles):
+    spec, base = make({"runs": 2, "seed": 1, "parameters": parameters})
+    with pytest.raises(ConfigError) as err:
+        sweep.SweepPlan(spec, base)
+    for needle in needles:
+        assert needle in str(err.value)
+
+
+def test_overrides_by_path_and_by_table():
+    spec, base = make(
+        {
+            "runs": 1,
+            "seed": 0,
+            "overrides": {"t_final": 7.0, "gains.k": 0.3, "invader": {"x": 1.5}},
+            "initial": {"kind": "none"},
+        }
+    )
+    _, data = sweep.SweepPlan(spec, base).sample(0)
+    assert (data["t_final"], data["gains"]["k"], data["invader"]["x"]) == (7.0, 0.3, 1.5)
+    assert data["invader"]["y"] == base["invader"]["y"]
+    spec, _ = make({"runs": 1, "seed": 0, "overrides": {"gainz": 1}})
+    with pytest.raises(ConfigError, match="gainz"):
+        sweep.SweepPlan(spec, base)
+
+
+def test_spec_file_and_relative_base(tmp_path):
+    (tmp_path / "sc.toml").write_text(
+        'name = "mine"\nt_final = 5.0\n[[hunters]]\nx = 1.0\ny = 2.0\n'
+    )
+    (tmp_path / "spec.toml").write_text(
+        'base = "sc.toml"\nruns = 3\nseed = 9\n[parameters."gains.k"]\ndist = "normal"\n'
+        "mean = 0.1\nstd = 0.01\n"
+    )
+    assert sweep.is_spec_file(tmp_path / "spec.toml")
+    assert not sweep.is_spec_file(tmp_path / "sc.toml")
+    spec, base = sweep.load_spec(tmp_path / "spec.toml")
+    assert base["name"] == "mine" and spec.runs == 3 and spec.total_runs == 3
+    (tmp_path / "bad.toml").write_text('base = "paper-constant"\nruns = "many"\nseed = 1\n')
+    with pytest.raises(ConfigError, match=r"runs.*many"):
+        sweep.load_spec(tmp_path / "bad.toml")
+
+
+# --- tables ----------------------------------------------------------------------------
+
+
+def test_table_is_independent_of_chunking_and_threads(tmp_path):
+    data = {"runs": 6, "seed": 11, "overrides": SHORT}
+    ref = table(run(tmp_path, "a", data, chunk_size=1000, threads=1))
+    assert ref.num_rows == 6
+    assert ref.equals(table(run(tmp_path, "b", data, chunk_size=1, threads=2)))
+    assert ref.equals(table(run(tmp_path, "c", data, chunk_size=4, threads=1)))
+
+
+def test_rows_match_a_plain_simulation(tmp_path):
+    from usvhunt.scenario import scenario_from_dict
+    from usvhunt.simulation import scenario_arrays, simulate
+
+    result = run(tmp_path, "a", {"runs": 3, "seed": 5, "overrides": SHORT})
+    plan = sweep.SweepPlan(*make({"runs": 3, "seed": 5, "overrides": SHORT}))
+    for i in range(3):
+        _, data = plan.sample(i)
+        sc = scenario_from_dict(data)
+        assert scenario_arrays(sc).hunters.shape == (1, 3, 8)
+        m = simulate(sc, record_every=sc.n_steps).metrics()
+        row = result.table.iloc[i]
+        assert row["final_distance_error_m"].tolist() == m["final_distance_error_m"]
+        assert row["min_separation_m"] == m["min_separation_m"]
+        assert row["init_x"].tolist() == [h.x for h in sc.hunters]
+
+
+def test_grids_choices_hunter_counts_and_per_hunter_draws(tmp_path):
+    data = {
+        "runs": 2,
+        "seed": 1,
+        "overrides": SHORT,
+        "parameters": {
+            "n_hunters": {"dist": "grid", "values": [2, 4]},
+            "gains.k": {"dist": "grid", "values": [0.1, 0.2, 0.3]},
+            "gains": {"dist": "choice", "values": ["paper", "tuned"]},
+            "hunters[*].l_d": {"dist": "uniform", "low": 2.0, "high": 4.0},
+            "invader.velocity.vx": {"dist": "normal", "mean": 0.2, "std": 0.05},
+        },
+    }
+    spec, _ = make(data)
+    assert spec.total_runs == 2 * 2 * 3
+    # "gains" would overwrite "gains.k": refused at plan time.
+    with pytest.raises(ConfigError, match=r"gains\.k"):
+        run(tmp_path, "bad", data)
+    del data["parameters"]["gains"]
+    data["parameters"]["disturbance.u"] = {"dist": "choice", "values": [0.0, 0.05]}
+    frame = run(tmp_path, "a", data, chunk_size=5).table
+    assert frame["run"].tolist() == list(range(12))
+    assert frame["param.n_hunters"].tolist() == [2] * 6 + [4] * 6
+    assert frame["param.gains.k"].tolist() == [0.1, 0.1, 0.2, 0.2, 0.3, 0.3] * 2
+    assert [len(v) for v in frame["param.hunters[*].l_d"]] == [2] * 6 + [4] * 6
+    assert [len(v) for v in frame["final_spacing_rad"]] == [2] * 6 + [4] * 6
+    assert (frame["hunters"] == frame["param.n_hunters"]).all()
+    assert set(frame["param.disturbance.u"]) == {0.0, 0.05}
+    assert (frame["status"] == "ok").all()
+    again = run(tmp_path, "b", data, chunk_size=1000).table
+    assert frame.equals(again)
+
+
+def test_diverged_and_invalid_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
+    data = {
+        "runs": 1,
+        "seed": 0,
+        "initial": {"kind": "none"},
+        "overrides": SHORT,
+        # dt = 0.05 s puts the fast yaw pole outside RK4's stability region (ERRATA 10).
+        "parameters": {
+            "dt": {"dist": "grid", "values": [0.01, 0.05]},
+            "gains.k": {"dist": "grid", "values": [0.1, -1.0]},
+        },
+    }
+    result = run(tmp_path, "a", data)
+    frame = result.table
+    assert frame["status"].tolist() == ["ok", "invalid", "failed", "invalid"]
+    assert "diverged" in frame["failure"][2] and "t = " in frame["failure"][2]
+    assert "k" in frame["failure"][1] and "-1.0" in frame["failure"][1]
+    assert frame["settled"].tolist() == [False] * 4
+    assert np.isnan(frame["max_final_distance_error_m"][2])
+    s = result.summary
+    assert (s["runs"], s["ok"], s["failed"], s["invalid"]) == (4, 1, 1, 2)
+    assert [f["run"] for f in s["failures"]] == [1, 2, 3]
+
+
+def test_summary_and_figures(tmp_path):
+    data = {
+        "runs": 6,
+        "seed": 2,
+        "initial": {"r_min": 2.9, "r_max": 3.1},
+        "overrides": {"t_final": 60.0, "gains": "tuned"},
+        "parameters": {"gains.k": {"dist": "uniform", "low": 0.1, "high": 0.3}},
+    }
+    result = run(tmp_path, "a", data, figures=True)
+    s = json.loads((result.out / "summary.json").read_text())
+    frame = result.table
+    assert s["runs"] == 6 and s["settled"] == int(frame["settled"].sum())
+    assert s["success_rate"] == pytest.approx(frame["settled"].mean())
+    assert s["settled"] > 0
+    settle = frame.loc[frame["settled"], "settling_time_s"]
+    assert s["settling_time_s"]["q50"] == pytest.approx(np.quantile(settle, 0.5))
+    assert s["min_separation_m"]["value"] == frame["min_separation_m"].min()
+    worst = s["worst_final_distance_error_m"]
+    assert worst["value"] == frame["max_final_distance_error_m"].max()
+    assert frame.loc[worst["run"], "max_final_distance_error_m"] == worst["value"]
+    names = sorted(p.name for p in result.figures)
+    assert names == ["settling_hist.png", "success_vs_gains.k.png"]
+    assert all((result.out / n).stat().st_size > 1000 for n in names)
+
+
+# --- resume ----------------------------------------------------------------------------
+
+
+def test_resume_recomputes_only_missing_chunks(tmp_path):
+    data = {"runs": 7, "seed": 4, "overrides": SHORT}
+    full = run(tmp_path, "a", data, chunk_size=2)
+    assert (full.computed, full.skipped) == (4, 0)
+    ref = table(full)
+    chunks = sorted((full.out / "chunks").glob("chunk-*.parquet"))
+    chunks[1].unlink()
+    chunks[3].unlink()
+    (full.out / "chunks" / ".chunk-000001.partial.parquet").write_bytes(b"half a file")
+    (full.out / "runs.parquet").unlink()
+    calls = []
+    again = sweep.resume_sweep(full.out, workers=0, threads=1, figures=False, progress=calls.append)
+    assert (again.computed, again.skipped) == (2, 2)
+    assert sum(calls) == 7 and calls[0] == 4  # the finished chunks first, then each new one
+    assert table(again).equals(ref)
+    assert not list((full.out / "chunks").glob(".chunk-*"))
+    again = sweep.resume_sweep(full.out, workers=0, threads=1, figures=False)
+    assert (again.computed, again.skipped) == (0, 4)
+
+
+def test_existing_sweep_directory_and_bad_resume(tmp_path):
+    data = {"runs": 1, "seed": 0, "overrides": SHORT}
+    run(tmp_path, "a", data)
+    with pytest.raises(ConfigError, match="--resume"):
+        run(tmp_path, "a", data)
+    with pytest.raises(ConfigError, match="nowhere"):
+        sweep.resume_sweep(tmp_path / "nowhere")
+
+
+# --- CLI -------------------------------------------------------------------------------
+
+
+def test_cli_sweep_without_spec(tmp_path, capsys):
+    out = tmp_path / "s"
+    code = main(["sweep", "paper-constant", "--runs", "3", "--seed", "1", "--out", str(out),
+                 "--workers", "0", "--quiet", "--threads", "1"])  # fmt: skip
+    assert code == 0
+    assert "3 runs" in capsys.readouterr().out
+    for name in ("runs.parquet", "summary.json", "sweep.json", "settling_hist.png"):
+        assert (out / name).is_file()
+    frame = pq.read_table(out / "runs.parquet").to_pandas()
+    assert frame["t_final"].tolist() == [100.0] * 3
+    assert main(["sweep", "--resume", str(out), "--workers", "0", "--quiet", "--threads", "1"]) == 0
+    assert pq.read_table(out / "runs.parquet").to_pandas().equals(frame)
+    capsys.readouterr()
+    assert main(["sweep", "--resume", str(out), "--runs", "5"]) == 2
+    assert "--runs 5" in capsys.readouterr().err
+    assert main(["sweep", "paper-constant", "--resume", str(out)]) == 2
+
+
+def test_cli_sweep_spec_and_errors(tmp_path, capsys):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(
+        'base = "paper-constant"\nruns = 2\nseed = 1\n[overrides]\nt_final = 5.0\n'
+        '[parameters."gains.heading.kp"]\ndist = "choice"\nvalues = [0.1, 0.5]\n'
+    )
+    out = tmp_path / "s"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "0", "--quiet",
+                 "--runs", "3", "--no-figures", "--threads", "1"]) == 0  # fmt: skip
+    frame = pq.read_table(out / "runs.parquet").to_pandas()
+    assert len(frame) == 3 and set(frame["param.gains.heading.kp"]) <= {0.1, 0.5}
+    assert not (out / "settling_hist.png").exists()
+    capsys.readouterr()
+    spec.write_text('base = "paper-constant"\nruns = 2\nseed = 1\n[parameters.x]\ndist = "u"\n')
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "t"), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "parameters.x" in err and "'u'" in err
+    assert main(["sweep", "no-such-scenario", "--out", str(tmp_path / "u")]) == 2
+    assert "no-such-scenario" in capsys.readouterr().err

@@ -1,0 +1,76 @@
+"""A real sweep process killed (SIGKILL) or interrupted (Ctrl-C) resumes to the same table."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+import pyarrow.parquet as pq
+import pytest
+
+from usvhunt import sweep
+from usvhunt.cli import main
+
+pytestmark = pytest.mark.slow
+
+SPEC = """base = "paper-constant"
+runs = 60
+seed = 5
+[overrides]
+t_final = 100.0
+[parameters."gains.k"]
+dist = "uniform"
+low = 0.05
+high = 0.2
+"""
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("resume")
+    (folder / "spec.toml").write_text(SPEC)
+    spec, base = sweep.load_spec(folder / "spec.toml")
+    # threads=1 compiles (or loads) the serial kernel the subprocesses below use.
+    out = folder / "reference"
+    sweep.run_sweep(spec, base, out, workers=0, threads=1, chunk_size=7, figures=False)
+    return folder / "spec.toml", pq.read_table(out / "runs.parquet")
+
+
+def start(spec, out):
+    cmd = [sys.executable, "-m", "usvhunt.cli", "sweep", str(spec), "--out", str(out),
+           "--workers", "0", "--threads", "1", "--chunk-size", "2", "--quiet",
+           "--no-figures"]  # fmt: skip
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_chunks(proc, out, n):
+    deadline = time.monotonic() + 120
+    while len(list((out / "chunks").glob("chunk-*.parquet"))) < n:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the sweep wrote no chunk"
+        time.sleep(0.002)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+def test_interrupted_sweep_resumes_to_the_uninterrupted_table(tmp_path, reference, sig):
+    spec, ref = reference
+    out = tmp_path / "sweep"
+    proc = start(spec, out)
+    wait_for_chunks(proc, out, 2)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130, err
+        assert "--resume" in err
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    assert not (out / "runs.parquet").exists()
+    done = len(list((out / "chunks").glob("chunk-*.parquet")))
+    assert 2 <= done < 30
+    resume = ["sweep", "--resume", str(out), "--workers", "0", "--threads", "1", "--quiet"]
+    assert main([*resume, "--no-figures"]) == 0
+    assert pq.read_table(out / "runs.parquet").equals(ref)
+    result = sweep.resume_sweep(out, workers=0, threads=1, figures=False)
+    assert (result.computed, result.skipped) == (0, 30)
