@@ -2,13 +2,13 @@
 
 Usage::
 
-    NUMBA_CACHE_DIR=$(mktemp -d) python examples/claims_check.py        # all (a few minutes)
-    NUMBA_CACHE_DIR=$(mktemp -d) python examples/claims_check.py T1 H2  # named sections only
+    python examples/claims_check.py        # all (a few minutes)
+    python examples/claims_check.py T1 H2  # named sections only
 
 Each section prints lines ``[ID] ...``; the IDs are those of docs/claims.md. Nothing is
-written to disk. The fresh ``NUMBA_CACHE_DIR`` works around a kernel-cache mix-up seen
-while these docs were written (see docs/claims.md, "Reproducing"); the script also checks
-that the ideal-tracking and the vessel kernels really differ before measuring anything.
+written to disk. The script first checks that the ideal-tracking and the vessel kernels
+really differ (a guard against the kernel-cache mix-up described in docs/claims.md,
+"Reproducing", now fixed).
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def check_kernels() -> None:
     if ideal.peak_tau1 != 0.0 or vessel.peak_tau1 == 0.0:
         raise SystemExit(
             "kernel mix-up: the kinematic and dynamic runs are not what they should be; "
-            "rerun with NUMBA_CACHE_DIR=$(mktemp -d)"
+            "please report this as a bug (docs/claims.md, Reproducing)"
         )
 
 

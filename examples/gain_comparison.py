@@ -84,7 +84,7 @@ def main(argv=None) -> None:
     if results["ideal tracking"].peak_tau1 != 0.0 or results["tuned"].peak_tau1 == 0.0:
         raise SystemExit(
             "kernel mix-up (ideal-tracking and vessel runs look alike); "
-            "rerun with NUMBA_CACHE_DIR=$(mktemp -d), see docs/claims.md"
+            "please report this as a bug (docs/claims.md, Reproducing)"
         )
     for key, res in results.items():
         m = res.metrics()
