@@ -46,8 +46,11 @@ def main() -> None:
 
         t0 = time.perf_counter()
         with (
-            LocalCluster(n_workers=args.workers, threads_per_worker=1, dashboard_address=None,
-                         env={"NUMBA_NUM_THREADS": "1"}) as cluster,
+            LocalCluster(
+                n_workers=args.workers, threads_per_worker=1, host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+                env={"NUMBA_NUM_THREADS": "1"},
+            ) as cluster,
             Client(cluster) as client,
         ):  # fmt: skip
             client.run(lambda: __import__("usvhunt.sweep"))

@@ -42,7 +42,8 @@ def cluster(reference):
     with LocalCluster(
         n_workers=2,
         threads_per_worker=1,
-        dashboard_address=None,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",  # any free port: 8787 may be taken
         silence_logs=logging.CRITICAL,
         env={"NUMBA_NUM_THREADS": "1"},
     ) as c:

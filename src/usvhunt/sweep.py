@@ -815,7 +815,8 @@ class _Dask:
                 n_workers=n,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                host="127.0.0.1",  # loopback only
+                dashboard_address="127.0.0.1:0",  # any free port: 8787 may be taken
                 silence_logs=logging.ERROR,
                 env={"NUMBA_NUM_THREADS": str(max(1, threads)), "OMP_NUM_THREADS": "1"},
             )
