@@ -125,28 +125,25 @@ def _check_values(values: list) -> list:
     return values
 
 
-class Choice(_Model):
+class _ValueList(_Model):
+    values: list[Value]
+
+    @model_validator(mode="after")
+    def _values(self) -> _ValueList:
+        _check_values(self.values)
+        return self
+
+
+class Choice(_ValueList):
     """One of ``values``, each with equal probability."""
 
     dist: Literal["choice"]
-    values: list[Value]
-
-    @model_validator(mode="after")
-    def _values(self) -> Choice:
-        _check_values(self.values)
-        return self
 
 
-class Grid(_Model):
+class Grid(_ValueList):
     """Every one of ``values``: the sweep runs the Cartesian product of all grids."""
 
     dist: Literal["grid"]
-    values: list[Value]
-
-    @model_validator(mode="after")
-    def _values(self) -> Grid:
-        _check_values(self.values)
-        return self
 
 
 Parameter = Annotated[Uniform | Normal | Choice | Grid, Field(discriminator="dist")]

@@ -58,3 +58,25 @@ class HumanWindow:
 
             plt.close(self._fig)
             self._fig = None
+
+
+class RenderMixin:
+    """``render`` and ``close``, shared by both environments.
+
+    The environment's constructor sets ``core``, ``render_mode`` and ``_window``.
+    """
+
+    def render(self) -> np.ndarray | None:
+        """The scene as an RGB array (``"rgb_array"``), shown in a window (``"human"``)."""
+        if self.render_mode is None:
+            return None
+        frame = self.core.render_rgb()
+        if self.render_mode == "human":
+            self._window.show(frame)
+            return None
+        return frame
+
+    def close(self) -> None:
+        """Close the render window, if any."""
+        if self._window is not None:
+            self._window.close()

@@ -16,11 +16,11 @@ from gymnasium import spaces
 
 from ..errors import ConfigError
 from ..scenario import Scenario
-from ._render import RENDER_MODES, HumanWindow, check_render_mode
+from ._render import RENDER_MODES, HumanWindow, RenderMixin, check_render_mode
 from .core import N_OBS, OBS_HIGH, OBS_LOW, EnvOptions, HuntingCore
 
 
-class HuntingEnv(gym.Env):
+class HuntingEnv(RenderMixin, gym.Env):
     """Cooperative hunting as a single-agent Gymnasium environment.
 
     Arguments as for :class:`~usvhunt.envs.HuntingParallelEnv`. ``info`` carries ``time``
@@ -76,18 +76,3 @@ class HuntingEnv(gym.Env):
             self.render()
         obs = self.core.observations().ravel()
         return obs, float(rewards.sum()), failed, self.core.done_steps and not failed, info
-
-    def render(self) -> np.ndarray | None:
-        """The scene as an RGB array (``"rgb_array"``), shown in a window (``"human"``)."""
-        if self.render_mode is None:
-            return None
-        frame = self.core.render_rgb()
-        if self.render_mode == "human":
-            self._window.show(frame)
-            return None
-        return frame
-
-    def close(self) -> None:
-        """Close the render window, if any."""
-        if self._window is not None:
-            self._window.close()

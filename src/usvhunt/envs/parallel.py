@@ -18,11 +18,11 @@ from pettingzoo import ParallelEnv
 
 from ..errors import ConfigError
 from ..scenario import Scenario
-from ._render import RENDER_MODES, HumanWindow, check_render_mode
+from ._render import RENDER_MODES, HumanWindow, RenderMixin, check_render_mode
 from .core import N_OBS, OBS_HIGH, OBS_LOW, EnvOptions, HuntingCore
 
 
-class HuntingParallelEnv(ParallelEnv):
+class HuntingParallelEnv(RenderMixin, ParallelEnv):
     """Cooperative hunting as a PettingZoo parallel environment.
 
     ``scenario``: a :class:`~usvhunt.scenario.Scenario`, built-in name or TOML path
@@ -121,21 +121,6 @@ class HuntingParallelEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return obs, rew, term, trunc, infos
-
-    def render(self) -> np.ndarray | None:
-        """The scene as an RGB array (``"rgb_array"``), shown in a window (``"human"``)."""
-        if self.render_mode is None:
-            return None
-        frame = self.core.render_rgb()
-        if self.render_mode == "human":
-            self._window.show(frame)
-            return None
-        return frame
-
-    def close(self) -> None:
-        """Close the render window, if any."""
-        if self._window is not None:
-            self._window.close()
 
     def state(self) -> np.ndarray:
         """Global state: hunters (N, 8) then the invader record (5,), flattened, float64."""
