@@ -221,7 +221,7 @@ def make_autopilot(options: AutopilotOptions):
     """Compile the autopilot that follows a desired earth velocity, for ``options``.
 
     The returned part has the signature
-    ``autopilot(ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, gains, vessel)
+    ``autopilot(ψ, cos ψ, sin ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, gains, vessel)
     -> (τ1, τ3, e_u, e_ψ, u_id, v_id, ψ_id)`` with (ψ, …, z_ψ) one hunter's state,
     (vdx, vdy) the desired velocity through the water and
     (adx, ady) its time derivative, ``gains`` :meth:`Gains.as_array` and ``vessel``
@@ -232,13 +232,14 @@ def make_autopilot(options: AutopilotOptions):
     on_error = options.derivative == "error"
     model = options.kind == "model"
 
-    def autopilot(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel):
-        c = math.cos(psi)
-        s = math.sin(psi)
+    def autopilot(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel):
         u_d = vdx * c + vdy * s
         v_d = -vdx * s + vdy * c
         speed2 = vdx * vdx + vdy * vdy
-        psi_d = math.atan2(vdy, vdx)
+        # wrap(ψ_d − ψ) is the angle of V_id seen from the bow: atan2(v_d, u_d), with no
+        # separate atan2 for ψ_d and no wrapping.
+        e_psi = math.atan2(v_d, u_d)
+        psi_d = psi + e_psi
         if use_speed:  # build-time constant: compiled away
             u_ref = math.sqrt(speed2)
             du_ref = (vdx * adx + vdy * ady) / u_ref if u_ref > 0.0 else 0.0
@@ -255,6 +256,6 @@ def make_autopilot(options: AutopilotOptions):
             tau1, tau3, e_u, e_psi = pid_track(
                 psi, u, v, r, z_u, z_psi, u_ref, du_ref, psi_d, dpsi_d, gains, vessel, on_error
             )
-        return tau1, tau3, e_u, e_psi, u_d, v_d, psi_d
+        return tau1, tau3, e_u, e_psi, u_d, v_d, wrap_angle(psi_d)
 
     return part(autopilot, key=f"{options.kind}-{options.surge_reference}-{options.derivative}")

@@ -65,7 +65,7 @@ from .autopilot import AutopilotOptions, make_autopilot, pid_track
 from .current import no_current, uniform_current
 from .disturbance import multisine_disturbance, no_disturbance
 from .estimation import estimated_invader, kalman_fix, no_fix, true_invader
-from .geometry import body_to_earth, range_bearing, wrap_angle
+from .geometry import range_bearing, wrap_angle
 from .hunting_law import desired_velocity, hunting_errors
 from .invader import evasive_rates, harmonic_rates, sampled_rates
 from .layout import (
@@ -80,7 +80,7 @@ from .layout import (
     TOL,
 )
 from .safety import barrier_filter, no_safety
-from .vessel import vessel_rates
+from .vessel import kinetics
 
 __all__ = [
     "ENV", "GAINS", "INVADER_RECORD", "INVADER_SIGNALS", "SIGNALS", "STATE", "STATS",
@@ -164,8 +164,8 @@ def _law_control(options: AutopilotOptions):
     """The paper's inner loop: the autopilot tracks the hunting law's desired velocity."""
     autopilot = make_autopilot(options)
 
-    def control(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
-        return autopilot(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel)
+    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
+        return autopilot(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel)
 
     key = f"law-{options.kind}-{options.surge_reference}-{options.derivative}"
     return _jit.part(control, key=key)
@@ -174,7 +174,7 @@ def _law_control(options: AutopilotOptions):
 def _reference_control(options: AutopilotOptions):
     """PID tracking of external surge and heading references ``inputs = (u_ref, ψ_ref)``."""
 
-    def control(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
+    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
         u_ref, psi_ref = inputs[i, 0], inputs[i, 1]
         tau1, tau3, e_u, e_psi = pid_track(
             psi, u, v, r, z_u, z_psi, u_ref, 0.0, psi_ref, 0.0, gains, vessel, False
@@ -187,9 +187,7 @@ def _reference_control(options: AutopilotOptions):
 def _force_control(options: AutopilotOptions):
     """External surge force and yaw moment ``inputs = (τ1, τ3)``; integrators stay at 0."""
 
-    def control(psi, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
-        c = math.cos(psi)
-        s = math.sin(psi)
+    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
         u_d = vdx * c + vdy * s
         v_d = -vdx * s + vdy * c
         return inputs[i, 0], inputs[i, 1], 0.0, 0.0, u_d, v_d, math.atan2(vdy, vdx)
@@ -206,8 +204,8 @@ def _make_hunter(config: KernelConfig):
     Signature: ``hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env,
     dhs, sig) -> saturated`` writes row i of dhs (dh/dt) and of sig (the recorded signals).
     Whole arrays and an index are passed, not row views: views cost reference counting.
-    ``vg`` (N, 2) are all hunters' ground velocities, ``inv`` what the hunters believe of the
-    invader (x, y, vx, vy, ax, ay) and ``p`` the invader's true state.
+    ``vg`` (N, 4) holds every hunter's ground velocity and cos ψ, sin ψ; ``inv`` is what
+    the hunters believe of the invader (x, y, vx, vy, ax, ay) and ``p`` its true state.
     """
     disturb = _DISTURBANCES[config.disturbance]
     current = _CURRENTS[config.current]
@@ -260,15 +258,17 @@ def _make_hunter(config: KernelConfig):
         if compensate:  # the autopilot steers through the water: ask for V_id − V_c
             vdx -= cx
             vdy -= cy
+        c, s = vg[i, 2], vg[i, 3]
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
-            psi, u, v, r, hs[i, 6], hs[i, 7], vdx, vdy, adx, ady, gains, vessel, inputs, i
+            psi, c, s, u, v, r, hs[i, 6], hs[i, 7], vdx, vdy, adx, ady, gains, vessel, inputs, i
         )
         tau1, tau3, e_u, e_psi, saturated = limit(tau1, tau3, e_u, e_psi, env)
-        dx, dy, dpsi, du, dv, dr = vessel_rates(psi, u, v, r, tau1, tau3, vessel)
+        du, dv, dr = kinetics(u, v, r, tau1, tau3, vessel)
         d_u, d_v, d_r, d_psi = disturb(t, dist, i)
-        dhs[i, 0] = dx + cx
-        dhs[i, 1] = dy + cy
-        dhs[i, 2] = dpsi + d_psi
+        # Kinematics (1) plus the current: the ground velocity computed once in ``deriv``.
+        dhs[i, 0] = vg[i, 0]
+        dhs[i, 1] = vg[i, 1]
+        dhs[i, 2] = r + d_psi
         dhs[i, 3] = du + d_u
         dhs[i, 4] = dv + d_v
         dhs[i, 5] = dr + d_r
@@ -303,9 +303,13 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
         iout[1] += cy
         inv = believe(t, p, iout, est)
         for i in range(hs.shape[0]):
-            gx, gy = body_to_earth(hs[i, 3], hs[i, 4], hs[i, 2])
-            vg[i, 0] = gx + cx
-            vg[i, 1] = gy + cy
+            # The one cos ψ, sin ψ of each hunter per evaluation, shared by every part.
+            c = math.cos(hs[i, 2])
+            s = math.sin(hs[i, 2])
+            vg[i, 0] = hs[i, 3] * c - hs[i, 4] * s + cx
+            vg[i, 1] = hs[i, 3] * s + hs[i, 4] * c + cy
+            vg[i, 2] = c
+            vg[i, 3] = s
         saturated = False
         for i in range(hs.shape[0]):
             if hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig):
@@ -342,7 +346,7 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
         p_tmp = np.empty_like(p)
         sig = np.empty((n, N_SIGNALS))
         iout = np.empty(len(INVADER_SIGNALS))
-        vg = np.empty((n, 2))
+        vg = np.empty((n, 4))
         n_rec = rec_hunters.shape[0]
         half = 0.5 * dt
         for s in range(n_steps + 1):

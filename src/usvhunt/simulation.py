@@ -372,7 +372,7 @@ def scenario_rhs(scenario: Scenario):
         a.vessel[0], a.slots[0], a.law[0], a.gains[0], a.invader_par[0], a.disturbance[0],
         a.inputs[0], a.env[0], a.estimate[0],
     )  # fmt: skip
-    scratch = (np.empty((n, len(SIGNALS))), np.empty(5), np.empty((n, 2)))
+    scratch = (np.empty((n, len(SIGNALS))), np.empty(5), np.empty((n, 4)))
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         hs = np.ascontiguousarray(y[: 8 * n].reshape(n, 8))

@@ -58,13 +58,22 @@ def vessel_rates(
     ``p`` is :meth:`VesselParams.as_array`. Returns (ẋ, ẏ, ψ̇, u̇, v̇, ṙ) in m/s, rad/s,
     m/s², rad/s².
     """
-    m11, m22, m33, d11, d22, d33 = p[0], p[1], p[2], p[3], p[4], p[5]
     c = math.cos(psi)
     s = math.sin(psi)
+    du, dv, dr = kinetics(u, v, r, tau1, tau3, p)
+    return u * c - v * s, u * s + v * c, r, du, dv, dr
+
+
+@part
+def kinetics(
+    u: float, v: float, r: float, tau1: float, tau3: float, p: np.ndarray
+) -> tuple[float, float, float]:
+    """Eq. (2) alone: (u̇, v̇, ṙ) in m/s², m/s², rad/s² (the kernels reuse cos ψ, sin ψ)."""
+    m11, m22, m33, d11, d22, d33 = p[0], p[1], p[2], p[3], p[4], p[5]
     du = (tau1 + m22 * v * r - d11 * u) / m11
     dv = (-m11 * u * r - d22 * v) / m22
     dr = (tau3 - (m22 - m11) * u * v - d33 * r) / m33
-    return u * c - v * s, u * s + v * c, r, du, dv, dr
+    return du, dv, dr
 
 
 def kinetic_energy(u, v, r, params: VesselParams = VesselParams()):
