@@ -172,14 +172,22 @@ def _progress_bar(label: str):
     return update
 
 
+def _out_file(args: argparse.Namespace, suffixes: tuple[str, ...], what: str) -> Path:
+    """``--out`` as a path, refused unless it ends in one of ``suffixes``."""
+    out = Path(args.out)
+    if out.suffix.lower() not in suffixes:
+        raise ConfigError(
+            f"--out: {what} file must end in {' or '.join(suffixes)}, got {args.out!r}"
+        )
+    return out
+
+
 def _cmd_animate(args: argparse.Namespace) -> int:
     from .animation import animate, frame_times
     from .simulation import simulate
 
     sc = _chosen(args)
-    out = Path(args.out)
-    if out.suffix.lower() not in (".gif", ".mp4"):
-        raise ConfigError(f"--out: animation file must end in .gif or .mp4, got {args.out!r}")
+    out = _out_file(args, (".gif", ".mp4"), "animation")
     result = simulate(sc)
     n_frames = frame_times(sc.t_final, fps=args.fps, speed=args.speed).size
     progress = None if args.quiet or n_frames < 50 else _progress_bar("frames")
@@ -196,9 +204,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from .simulation import simulate
 
     sc = _chosen(args)
-    out = Path(args.out)
-    if out.suffix.lower() not in (".html", ".htm"):
-        raise ConfigError(f"--out: report file must end in .html, got {args.out!r}")
+    out = _out_file(args, (".html", ".htm"), "report")
     result = simulate(sc)
     options = {"fps": args.fps, "speed": args.speed}
     write_report(result, out, animation=args.animation, animation_options=options)

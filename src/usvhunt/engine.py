@@ -201,14 +201,14 @@ _CONTROLS = {"law": _law_control, "references": _reference_control, "forces": _f
 def _make_hunter(config: KernelConfig):
     """Compose the per-hunter right-hand side for ``config``.
 
-    Signature: ``hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env,
-    dhs, sig) -> saturated`` writes row i of dhs (dh/dt) and of sig (the recorded signals).
+    Signature: ``hunter(t, i, hs, vg, cx, cy, inv, p, slots, law, gains, vessel, dist, inputs,
+    env, dhs, sig) -> saturated`` writes row i of dhs (dh/dt) and of sig (the recorded
+    signals); (cx, cy) is the current at t, evaluated once per evaluation by ``deriv``.
     Whole arrays and an index are passed, not row views: views cost reference counting.
     ``vg`` (N, 4) holds every hunter's ground velocity and cos ψ, sin ψ; ``inv`` is what
     the hunters believe of the invader (x, y, vx, vy, ax, ay) and ``p`` its true state.
     """
     disturb = _DISTURBANCES[config.disturbance]
-    current = _CURRENTS[config.current]
     compensate = config.current == "compensated"
     estimated = config.sensing != "truth"
     limit = _LIMITS[config.limits]
@@ -216,7 +216,9 @@ def _make_hunter(config: KernelConfig):
 
     if config.hunter_model == "kinematic":
 
-        def hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig):
+        def hunter(
+            t, i, hs, vg, cx, cy, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig
+        ):
             k, omega = law[0], law[1]
             x, y, l_d, a_d = hs[i, 0], hs[i, 1], slots[i, 0], slots[i, 1] + omega * t
             # The derivative of V_id (third and fourth outputs) is only used by an autopilot.
@@ -232,17 +234,20 @@ def _make_hunter(config: KernelConfig):
                 dhs[i, c] = 0.0
             dhs[i, 0] = vdx
             dhs[i, 1] = vdy
+            course = math.atan2(vdy, vdx)
             # An ideal hunter also points along its motion: first-order alignment, 0.1 s.
-            dhs[i, 2] = KINEMATIC_TURN_RATE * wrap_angle(math.atan2(vdy, vdx) - hs[i, 2])
+            dhs[i, 2] = KINEMATIC_TURN_RATE * wrap_angle(course - hs[i, 2])
             sig[i, 0], sig[i, 1], sig[i, 2], sig[i, 3] = e_l, e_a, math.hypot(vdx, vdy), 0.0
-            sig[i, 4], sig[i, 5], sig[i, 6] = math.atan2(vdy, vdx), 0.0, 0.0
+            sig[i, 4], sig[i, 5], sig[i, 6] = course, 0.0, 0.0
             return False
 
         return hunter
 
     control = _CONTROLS[config.control](config.autopilot)
 
-    def hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig):
+    def hunter(
+        t, i, hs, vg, cx, cy, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig
+    ):
         k, omega = law[0], law[1]
         x, y, psi, u, v, r = hs[i, 0], hs[i, 1], hs[i, 2], hs[i, 3], hs[i, 4], hs[i, 5]
         l_d, a_d = slots[i, 0], slots[i, 1] + omega * t
@@ -254,7 +259,6 @@ def _make_hunter(config: KernelConfig):
         if estimated:  # build-time constant; record the true errors, not the believed ones
             dist_i, alpha, _, _ = range_bearing(x, y, p[0], p[1])
             e_l, e_a = hunting_errors(dist_i, alpha, l_d, a_d)
-        cx, cy = current(t, env)
         if compensate:  # the autopilot steers through the water: ask for V_id − V_c
             vdx -= cx
             vdy -= cy
@@ -312,7 +316,10 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
             vg[i, 3] = s
         saturated = False
         for i in range(hs.shape[0]):
-            if hunter(t, i, hs, vg, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig):
+            if hunter(
+                t, i, hs, vg, cx, cy, inv, p, slots, law, gains, vessel, dist, inputs, env,
+                dhs, sig,
+            ):  # fmt: skip
                 saturated = True
         return saturated
 

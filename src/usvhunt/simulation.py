@@ -147,12 +147,12 @@ class BatchOutput:
     n_steps: int
 
 
-def record_times(dt: float, n_steps: int, record_every: int) -> np.ndarray:
-    """Times of the recorded samples: every ``record_every``-th step and the last one."""
+def record_steps(n_steps: int, record_every: int) -> np.ndarray:
+    """Steps of the recorded samples: every ``record_every``-th and the last one."""
     steps = np.arange(0, n_steps + 1, record_every)
     if steps[-1] != n_steps:
         steps = np.append(steps, n_steps)
-    return steps * dt
+    return steps
 
 
 class BatchStepper:
@@ -196,8 +196,8 @@ class BatchStepper:
         """Integrate ``n_steps`` more steps; record every ``record_every``-th (None: ends)."""
         w = self.work
         b, n = w.hunters.shape[:2]
-        every = n_steps if record_every is None else record_every
-        time = (self.step + np.round(record_times(1.0, n_steps, max(every, 1)))) * self.dt
+        every = max(n_steps if record_every is None else record_every, 1)
+        time = (self.step + record_steps(n_steps, every)) * self.dt
         r = time.size
         rec_h = np.full((r, b, n, len(STATE)), np.nan)
         rec_p = np.full((r, b, len(INVADER_RECORD)), np.nan)
@@ -205,7 +205,7 @@ class BatchStepper:
         args = (
             w.hunters, w.invader, w.vessel, w.slots, w.law, w.gains, w.invader_par,
             w.disturbance, w.inputs, w.env, w.estimate, w.noise,
-            self.step, int(n_steps), self.dt, int(max(every, 1)), self.tol,
+            self.step, int(n_steps), self.dt, int(every), self.tol,
             rec_h, rec_p, rec_s, self.stats, self.status,
         )  # fmt: skip
         if parallel:

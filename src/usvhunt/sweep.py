@@ -637,7 +637,7 @@ def run_chunk(plan: SweepPlan, start: int, stop: int, threads: int = 1) -> pa.Ta
     """
     import pyarrow as pa
 
-    from .metrics import final_metrics
+    from .metrics import final_metrics, settling_time
     from .simulation import failure_reason, run_batch, scenario_arrays, stack_arrays
 
     rows: dict[int, dict[str, Any]] = {}
@@ -678,8 +678,6 @@ def run_chunk(plan: SweepPlan, start: int, stop: int, threads: int = 1) -> pa.Ta
             parallel=threads > 1,
             threads=threads,
         )
-        from .metrics import settling_time
-
         for b, (run, _) in enumerate(members):
             row = rows[run]
             reason = failure_reason(out.status[b], dt)

@@ -61,10 +61,14 @@ class HumanWindow:
 
 
 class RenderMixin:
-    """``render`` and ``close``, shared by both environments.
+    """Core, render mode, ``render`` and ``close``, shared by both environments."""
 
-    The environment's constructor sets ``core``, ``render_mode`` and ``_window``.
-    """
+    def _setup(self, core, render_mode: str | None) -> None:
+        """Attach the :class:`~usvhunt.envs.core.HuntingCore` and the render settings."""
+        self.core = core
+        self.render_mode = check_render_mode(render_mode)
+        self.metadata = {**self.metadata, "render_fps": 1.0 / core.dt_env}
+        self._window = HumanWindow(1.0 / core.dt_env) if render_mode == "human" else None
 
     def render(self) -> np.ndarray | None:
         """The scene as an RGB array (``"rgb_array"``), shown in a window (``"human"``)."""

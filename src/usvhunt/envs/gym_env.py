@@ -16,7 +16,7 @@ from gymnasium import spaces
 
 from ..errors import ConfigError
 from ..scenario import Scenario
-from ._render import RENDER_MODES, HumanWindow, RenderMixin, check_render_mode
+from ._render import RENDER_MODES, RenderMixin
 from .core import N_OBS, OBS_HIGH, OBS_LOW, EnvOptions, HuntingCore
 
 
@@ -36,15 +36,12 @@ class HuntingEnv(RenderMixin, gym.Env):
         *,
         render_mode: str | None = None,
     ):
-        self.core = HuntingCore(scenario, options)
-        self.render_mode = check_render_mode(render_mode)
-        self.metadata = {**self.metadata, "render_fps": 1.0 / self.core.dt_env}
+        self._setup(HuntingCore(scenario, options), render_mode)
         n = self.core.n_hunters
         self.observation_space = spaces.Box(
             np.tile(OBS_LOW, n), np.tile(OBS_HIGH, n), (n * N_OBS,), np.float32
         )
         self.action_space = spaces.Box(-1.0, 1.0, (n * 2,), np.float32)
-        self._window = HumanWindow(1.0 / self.core.dt_env) if render_mode == "human" else None
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

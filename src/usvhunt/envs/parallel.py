@@ -18,7 +18,7 @@ from pettingzoo import ParallelEnv
 
 from ..errors import ConfigError
 from ..scenario import Scenario
-from ._render import RENDER_MODES, HumanWindow, RenderMixin, check_render_mode
+from ._render import RENDER_MODES, RenderMixin
 from .core import N_OBS, OBS_HIGH, OBS_LOW, EnvOptions, HuntingCore
 
 
@@ -44,14 +44,11 @@ class HuntingParallelEnv(RenderMixin, ParallelEnv):
         *,
         render_mode: str | None = None,
     ):
-        self.core = HuntingCore(scenario, options)
-        self.render_mode = check_render_mode(render_mode)
-        self.metadata = {**self.metadata, "render_fps": 1.0 / self.core.dt_env}
+        self._setup(HuntingCore(scenario, options), render_mode)
         self.possible_agents = [f"hunter_{i}" for i in range(self.core.n_hunters)]
         self.agents: list[str] = []
         self._obs_space = spaces.Box(OBS_LOW, OBS_HIGH, (N_OBS,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self._window = HumanWindow(1.0 / self.core.dt_env) if render_mode == "human" else None
         self._np_random, _ = seeding.np_random(None)
 
     def observation_space(self, agent: str) -> spaces.Box:
