@@ -20,14 +20,14 @@ KEYS = {"vehicle_steps_per_s", "batch", "steps", "threads", "compile_s",
         "baseline_vehicle_steps_per_s"}  # fmt: skip
 
 
-@pytest.mark.parametrize("parallel", [False, True])
-def test_engine_equals_the_plain_python_loop(parallel):
+@pytest.mark.parametrize(("parallel", "lanes"), [(False, False), (True, False), (False, True)])
+def test_engine_equals_the_plain_python_loop(parallel, lanes):
     baseline = load_baseline()
     assert baseline is not None
-    arrays = bench_arrays(3, np.random.default_rng(1))
+    arrays = bench_arrays(9 if lanes else 3, np.random.default_rng(1))
     steps = 400
     out = run_batch(KernelConfig(), arrays, dt=0.01, n_steps=steps, record_every=None,
-                    parallel=parallel, threads=2 if parallel else None)  # fmt: skip
+                    parallel=parallel, threads=2 if parallel else None, lanes=lanes)  # fmt: skip
     inputs = baseline.paper_constant_inputs()
     for b in range(arrays.batch):
         inputs["hunters"] = arrays.hunters[b].tolist()

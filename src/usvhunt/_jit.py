@@ -22,9 +22,19 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+import llvmlite.binding as llvm
 import numba
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
+
+# LLVM vectorises a loop over several arrays only after checking at run time that they do
+# not overlap, and gives up beyond 8 such checks; the lane kernel's loop reads and writes
+# about 20 rows of its work arrays. These options raise the limits for this process
+# (one check per loop entry, not per iteration); they change no result.
+llvm.set_option("", "-runtime-memory-check-threshold=1024")
+llvm.set_option("", "-vectorize-memory-check-threshold=1024")
 
 
 @cache
@@ -61,13 +71,18 @@ def _stabilise(dispatcher: Any, fn: Callable, key: str) -> Any:
     return dispatcher
 
 
-def part(fn: Callable, *, key: str = "") -> Any:
+def part(fn: Callable | None = None, *, key: str = "", inline: bool = False) -> Any:
     """Compile ``fn`` as a kernel part: nopython mode, not cached on disk, stable identity.
 
     Factories that build several variants of one closure pass a ``key`` naming the variant.
+    ``inline=True`` inlines the part into its callers in numba's IR, whatever LLVM's
+    inlining heuristics would decide (use as ``@part(inline=True)``).
     """
+    if fn is None:
+        return lambda f: part(f, key=key, inline=inline)
     fn = _rename(fn, key)
-    return _stabilise(numba.njit(cache=False, error_model="numpy")(fn), fn, key)
+    options = {"inline": "always"} if inline else {}
+    return _stabilise(numba.njit(cache=False, error_model="numpy", **options)(fn), fn, key)
 
 
 def kernel(fn: Callable, *, key: str, parallel: bool = False) -> Any:
@@ -78,3 +93,30 @@ def kernel(fn: Callable, *, key: str, parallel: bool = False) -> Any:
     fn = _rename(fn, key)
     disp = numba.njit(cache=True, parallel=parallel, error_model="numpy")(fn)
     return _stabilise(disp, fn, key)
+
+
+@intrinsic
+def borrow(typingctx, array):
+    """The same array without its reference count: a view whose memory-info pointer is null.
+
+    numba counts references to an array with atomic increments and decrements at every
+    call of a compiled function that takes it; in the kernels, whose parts are separate
+    functions taking a dozen arrays, those atomics took half the time (``perf``; in the
+    parallel kernel all threads hit the same counter). A borrowed array is only valid
+    while its owner is alive: the kernels borrow the arrays they were passed, and scratch
+    arrays that they keep alive with :func:`keep_alive`.
+    """
+    if not isinstance(array, types.Array):
+        return None
+
+    def codegen(context, builder, signature, args):
+        out = context.make_array(array)(context, builder, value=args[0])
+        out.meminfo = cgutils.get_null_value(out.meminfo.type)
+        return out._getvalue()
+
+    return array(array), codegen
+
+
+@part
+def keep_alive(owner) -> None:
+    """A use of ``owner`` where it is called, so numba frees it no earlier (see borrow)."""

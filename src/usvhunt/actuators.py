@@ -42,13 +42,13 @@ class Limits:
         return [math.inf if v is None else float(v) for v in (self.tau1, self.tau3)]
 
 
-@part
+@part(inline=True)
 def no_limits(tau1, tau3, e_u, e_psi, env):
     """Unlimited actuators: inputs and integrator rates pass through; never saturated."""
     return tau1, tau3, e_u, e_psi, False
 
 
-@part
+@part(inline=True)
 def _clip(tau, limit, err):
     if tau > limit:
         return limit, (0.0 if err > 0.0 else err), True
@@ -57,7 +57,7 @@ def _clip(tau, limit, err):
     return tau, err, False
 
 
-@part
+@part(inline=True)
 def saturate(tau1, tau3, e_u, e_psi, env):
     """Clip (τ1, τ3) to the limits in ``env``; freeze an integrator pushing into a limit.
 

@@ -28,6 +28,7 @@ from pydantic import ConfigDict
 from ._jit import part
 from .errors import ConfigError, check_nonnegative, check_positive
 from .geometry import wrap_angle
+from .trig import atan2
 from .vessel import VesselParams
 
 SurgeReference = Literal["u_id", "speed"]
@@ -173,7 +174,7 @@ def gains_preset(name: str) -> Gains:
         ) from None
 
 
-@part
+@part(inline=True)
 def pid_track(psi, u, v, r, z_u, z_psi, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel, on_error):
     """The PID law of eqs. (22)–(23), negative feedback, for given references.
 
@@ -195,7 +196,7 @@ def pid_track(psi, u, v, r, z_u, z_psi, u_ref, du_ref, psi_ref, dpsi_ref, gains,
     return tau1, tau3, e_u, e_psi
 
 
-@part
+@part(inline=True)
 def model_track(psi, u, v, r, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel):
     """Model-based autopilot: feedback linearisation of the surge and yaw rows of eq. (2).
 
@@ -238,7 +239,7 @@ def make_autopilot(options: AutopilotOptions):
         speed2 = vdx * vdx + vdy * vdy
         # wrap(ψ_d − ψ) is the angle of V_id seen from the bow: atan2(v_d, u_d), with no
         # separate atan2 for ψ_d and no wrapping.
-        e_psi = math.atan2(v_d, u_d)
+        e_psi = atan2(v_d, u_d)
         psi_d = psi + e_psi
         if use_speed:  # build-time constant: compiled away
             u_ref = math.sqrt(speed2)
@@ -258,4 +259,6 @@ def make_autopilot(options: AutopilotOptions):
             )
         return tau1, tau3, e_u, e_psi, u_d, v_d, wrap_angle(psi_d)
 
-    return part(autopilot, key=f"{options.kind}-{options.surge_reference}-{options.derivative}")
+    return part(
+        autopilot, key=f"{options.kind}-{options.surge_reference}-{options.derivative}", inline=True
+    )

@@ -80,6 +80,7 @@ from .layout import (
     TOL,
 )
 from .safety import barrier_filter, no_safety
+from .trig import sincos
 from .vessel import kinetics
 
 __all__ = [
@@ -150,6 +151,10 @@ class Kernel(NamedTuple):
     deriv: Any
     run_serial: Any
     run_parallel: Any
+    #: The lane kernels (same signature as ``run_serial``), or None where the
+    #: configuration has none (:func:`lanes_supported`).
+    run_lanes_serial: Any = None
+    run_lanes_parallel: Any = None
 
 
 _INVADERS = {"harmonic": harmonic_rates, "sampled": sampled_rates, "evasive": evasive_rates}
@@ -168,7 +173,7 @@ def _law_control(options: AutopilotOptions):
         return autopilot(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel)
 
     key = f"law-{options.kind}-{options.surge_reference}-{options.derivative}"
-    return _jit.part(control, key=key)
+    return _jit.part(control, key=key, inline=True)
 
 
 def _reference_control(options: AutopilotOptions):
@@ -181,7 +186,7 @@ def _reference_control(options: AutopilotOptions):
         )
         return tau1, tau3, e_u, e_psi, u_ref, 0.0, psi_ref
 
-    return _jit.part(control, key="references")
+    return _jit.part(control, key="references", inline=True)
 
 
 def _force_control(options: AutopilotOptions):
@@ -192,7 +197,7 @@ def _force_control(options: AutopilotOptions):
         v_d = -vdx * s + vdy * c
         return inputs[i, 0], inputs[i, 1], 0.0, 0.0, u_d, v_d, math.atan2(vdy, vdx)
 
-    return _jit.part(control, key="forces")
+    return _jit.part(control, key="forces", inline=True)
 
 
 _CONTROLS = {"law": _law_control, "references": _reference_control, "forces": _force_control}
@@ -209,9 +214,7 @@ def _make_hunter(config: KernelConfig):
     the hunters believe of the invader (x, y, vx, vy, ax, ay) and ``p`` its true state.
     """
     disturb = _DISTURBANCES[config.disturbance]
-    compensate = config.current == "compensated"
     estimated = config.sensing != "truth"
-    limit = _LIMITS[config.limits]
     safety = _SAFETY[config.safety]
 
     if config.hunter_model == "kinematic":
@@ -243,7 +246,7 @@ def _make_hunter(config: KernelConfig):
 
         return hunter
 
-    control = _CONTROLS[config.control](config.autopilot)
+    drive = _make_drive(config)
 
     def hunter(
         t, i, hs, vg, cx, cy, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig
@@ -259,15 +262,10 @@ def _make_hunter(config: KernelConfig):
         if estimated:  # build-time constant; record the true errors, not the believed ones
             dist_i, alpha, _, _ = range_bearing(x, y, p[0], p[1])
             e_l, e_a = hunting_errors(dist_i, alpha, l_d, a_d)
-        if compensate:  # the autopilot steers through the water: ask for V_id − V_c
-            vdx -= cx
-            vdy -= cy
-        c, s = vg[i, 2], vg[i, 3]
-        tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
-            psi, c, s, u, v, r, hs[i, 6], hs[i, 7], vdx, vdy, adx, ady, gains, vessel, inputs, i
-        )
-        tau1, tau3, e_u, e_psi, saturated = limit(tau1, tau3, e_u, e_psi, env)
-        du, dv, dr = kinetics(u, v, r, tau1, tau3, vessel)
+        tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated = drive(
+            psi, vg[i, 2], vg[i, 3], u, v, r, hs[i, 6], hs[i, 7], vdx, vdy, adx, ady, cx, cy,
+            gains, vessel, inputs, i, env,
+        )  # fmt: skip
         d_u, d_v, d_r, d_psi = disturb(t, dist, i)
         # Kinematics (1) plus the current: the ground velocity computed once in ``deriv``.
         dhs[i, 0] = vg[i, 0]
@@ -285,6 +283,36 @@ def _make_hunter(config: KernelConfig):
     return hunter
 
 
+def _make_drive(config: KernelConfig):
+    """Compose the inner loop of a dynamic hunter: from V_id to the body accelerations.
+
+    Signature: ``drive(ψ, cos ψ, sin ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, cx, cy,
+    gains, vessel, inputs, i, env) -> (τ1, τ3, e_u, e_ψ, u_d, v_d, ψ_d, u̇, v̇, ṙ,
+    saturated)``: the current compensation, the controller, the actuator limits and
+    eq. (2). Shared by the per-scenario and the lane kernels, so both step the same law.
+    ``gains``, ``vessel`` and ``env`` may be arrays or tuples (constant indices only).
+    """
+    compensate = config.current == "compensated"
+    control = _CONTROLS[config.control](config.autopilot)
+    limit = _LIMITS[config.limits]
+
+    def drive(
+        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, cx, cy, gains, vessel, inputs, i,
+        env,
+    ):  # fmt: skip
+        if compensate:  # the autopilot steers through the water: ask for V_id − V_c
+            vdx -= cx
+            vdy -= cy
+        tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
+            psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i
+        )
+        tau1, tau3, e_u, e_psi, saturated = limit(tau1, tau3, e_u, e_psi, env)
+        du, dv, dr = kinetics(u, v, r, tau1, tau3, vessel)
+        return tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated
+
+    return _jit.part(drive, key=config.key, inline=True)
+
+
 @cache
 def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
     """Compose and compile the closed loop for ``config`` (memoised per configuration)."""
@@ -292,7 +320,7 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
     invader_rates = _INVADERS[config.invader_model]
     current = _CURRENTS[config.current]
     believe, fix = _SENSING[config.sensing]
-    hunter = _jit.part(_make_hunter(config), key=key)
+    hunter = _jit.part(_make_hunter(config), key=key, inline=True)
 
     def deriv(
         t, hs, p, vessel, slots, law, gains, ipar, dist, inputs, env, est,
@@ -308,8 +336,7 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
         inv = believe(t, p, iout, est)
         for i in range(hs.shape[0]):
             # The one cos ψ, sin ψ of each hunter per evaluation, shared by every part.
-            c = math.cos(hs[i, 2])
-            s = math.sin(hs[i, 2])
+            s, c = sincos(hs[i, 2])
             vg[i, 0] = hs[i, 3] * c - hs[i, 4] * s + cx
             vg[i, 1] = hs[i, 3] * s + hs[i, 4] * c + cy
             vg[i, 2] = c
@@ -330,30 +357,23 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
         noise, step0, n_steps, dt, record_every, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
-        hs = hunters[b]
-        p = invader[b]
-        est = estimate[b]
+        # Every array below is borrowed (no reference count, see _jit.borrow): the parts
+        # are separate functions, and counting references at each call cost half the time.
+        borrow = _jit.borrow
+        hs, p, est = borrow(hunters[b]), borrow(invader[b]), borrow(estimate[b])
+        vb, sb, lb, gb = borrow(vessel[b]), borrow(slots[b]), borrow(law[b]), borrow(gains[b])
+        ib, db, ub, eb = borrow(ipar[b]), borrow(dist[b]), borrow(inputs[b]), borrow(env[b])
+        nb, stats_b, status_b = borrow(noise[b]), borrow(stats[b]), borrow(status[b])
+        rec_h, rec_i, rec_s = borrow(rec_hunters), borrow(rec_invader), borrow(rec_signals)
         n = hs.shape[0]
-        vb, sb, lb, gb, ib, db, ub, eb = (
-            vessel[b],
-            slots[b],
-            law[b],
-            gains[b],
-            ipar[b],
-            dist[b],
-            inputs[b],
-            env[b],
-        )
-        nb = noise[b]
-        stats_b = stats[b]
-        status_b = status[b]
-        ks = np.empty((4, n, N_STATE))
-        qs = np.empty((4, p.shape[0]))
-        h_tmp = np.empty_like(hs)
-        p_tmp = np.empty_like(p)
-        sig = np.empty((n, N_SIGNALS))
-        iout = np.empty(len(INVADER_SIGNALS))
-        vg = np.empty((n, 4))
+        # Scratch owned here, borrowed below, kept alive by the use after the loop.
+        own = (
+            np.empty((4, n, N_STATE)), np.empty((4, p.shape[0])), np.empty((n, N_STATE)),
+            np.empty(p.shape[0]), np.empty((n, N_SIGNALS)), np.empty(len(INVADER_SIGNALS)),
+            np.empty((n, 4)),
+        )  # fmt: skip
+        ks, qs, h_tmp = borrow(own[0]), borrow(own[1]), borrow(own[2])
+        p_tmp, sig, iout, vg = borrow(own[3]), borrow(own[4]), borrow(own[5]), borrow(own[6])
         n_rec = rec_hunters.shape[0]
         half = 0.5 * dt
         for s in range(n_steps + 1):
@@ -366,7 +386,7 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
             _observe(step, hs, sig, saturated, tol, stats_b, status_b)
             if n_rec > 0 and (s % record_every == 0 or s == n_steps):
                 r = s // record_every if s % record_every == 0 else n_rec - 1
-                _record(r, b, hs, p, iout, sig, rec_hunters, rec_invader, rec_signals)
+                _record(r, b, hs, p, iout, sig, rec_h, rec_i, rec_s)
             if s == n_steps:
                 break
             # Stages 2-4 share one call site, which keeps the compiled code (and the
@@ -384,10 +404,11 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
             _rk4_combine1(p, dt / 6.0, qs)
             code, vehicle = _check(hs, p)
             if code != OK:
-                status[b, 0] = code
-                status[b, 1] = step + 1
-                status[b, 2] = vehicle
+                status_b[0] = code
+                status_b[1] = step + 1
+                status_b[2] = vehicle
                 break
+        _jit.keep_alive(own)
 
     run_one = _jit.part(run_one, key=key)
 
@@ -415,12 +436,292 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
                 rec_hunters, rec_invader, rec_signals, stats, status,
             )  # fmt: skip
 
+    lanes = _build_lanes(config) if lanes_supported(config) else (None, None)
     return Kernel(
         config=config,
         deriv=deriv,
         run_serial=_jit.kernel(run_serial, key=key),
         run_parallel=_jit.kernel(run_parallel, key=key, parallel=True),
+        run_lanes_serial=lanes[0],
+        run_lanes_parallel=lanes[1],
     )
+
+
+def lanes_supported(config: KernelConfig) -> bool:
+    """Whether ``config`` has a lane kernel (hunters vectorised across scenarios).
+
+    The parts that look at other hunters or at per-hunter tables (the safety filter,
+    disturbances, the evasive invader, the Kalman filter, external inputs) run in the
+    per-scenario kernel only; so do kinematic hunters.
+    """
+    return (
+        config.hunter_model == "dynamic"
+        and config.control == "law"
+        and config.invader_model in ("harmonic", "sampled")
+        and config.disturbance == "none"
+        and config.safety == "none"
+        and config.sensing == "truth"
+    )
+
+
+_TAU1_MAX = ENV.index("tau1_max")
+assert _TAU1_MAX == 6 and ENV.index("tau3_max") == 7  # the lane kernel's `lim` tuple
+
+#: Scenarios per block of the lane kernel: a block's working set (≈ 1.6 kB per scenario
+#: with 3 hunters) stays in the L2 cache, and blocks are what threads share out.
+LANES = 64
+
+
+def _build_lanes(config: KernelConfig):
+    """The lane kernels of ``config``: same signature and results as ``run_serial``.
+
+    Scenarios are taken in blocks of :data:`LANES`; a block's hunters are copied into
+    structure-of-arrays work arrays (component, hunter, lane), so that the inner loop of
+    every right-hand-side evaluation runs over the block's scenarios with unit stride and
+    LLVM vectorises it (the polynomial sin/cos/atan2 of :mod:`usvhunt.trig` make that
+    possible). The RK4 arithmetic is vectorised likewise. The invader (once per scenario
+    and evaluation) and the per-step bookkeeping (``_observe``, ``_record``, ``_path``,
+    ``_check``, on rows gathered from the block) are the per-scenario kernel's parts.
+    Operations and their order are those of ``run_serial``, with no fast-math, so the
+    results are the same to the bit (``tests/test_lanes.py``).
+    """
+    key = "lanes-" + config.key
+    invader_rates = _INVADERS[config.invader_model]
+    current = _CURRENTS[config.current]
+    believe = _SENSING[config.sensing][0]
+    drive = _make_drive(config)
+
+    def lane_deriv(t, b0, xs, ps, vs, ss, ws, gs, es, ipar, vessel, env, est, ks, qs, sg, io):
+        """Rates of the block's hunters ``xs`` (8, N, L) and invaders ``ps`` (L, n_p)."""
+        n, n_lanes = xs.shape[1], xs.shape[2]
+        # The invader once per scenario, into the believed-invader rows of ``ws``.
+        for lane in range(n_lanes):
+            b = b0 + lane
+            invader_rates(t, ps[lane], xs, ipar[b], vessel[b], qs[lane], io[lane])
+            cx, cy = current(t, env[b])
+            qs[lane, 0] += cx
+            qs[lane, 1] += cy
+            io[lane, 0] += cx
+            io[lane, 1] += cy
+            inv = believe(t, ps[lane], io[lane], est[b])
+            for j in range(6):
+                ws[2 + j, lane] = inv[j]
+            ws[8, lane] = cx
+            ws[9, lane] = cy
+        for i in range(n):
+            for lane in range(n_lanes):  # the vectorised loop
+                x, y, psi = xs[0, i, lane], xs[1, i, lane], xs[2, i, lane]
+                u, v, r = xs[3, i, lane], xs[4, i, lane], xs[5, i, lane]
+                cx, cy = ws[8, lane], ws[9, lane]
+                sn, cs = sincos(psi)
+                vgx = u * cs - v * sn + cx
+                vgy = u * sn + v * cs + cy
+                k, omega = ws[0, lane], ws[1, lane]
+                vdx, vdy, adx, ady, e_l, e_a, _ = desired_velocity(
+                    ws[2, lane], ws[3, lane], ws[4, lane], ws[5, lane], ws[6, lane],
+                    ws[7, lane], x, y, vgx, vgy, ss[0, i, lane], ss[1, i, lane] + omega * t,
+                    omega, k,
+                )  # fmt: skip
+                gains = (
+                    gs[0, lane], gs[1, lane], gs[2, lane], gs[3, lane], gs[4, lane],
+                    gs[5, lane], gs[6, lane], gs[7, lane], gs[8, lane],
+                )  # fmt: skip
+                hull = (
+                    vs[0, lane], vs[1, lane], vs[2, lane], vs[3, lane], vs[4, lane],
+                    vs[5, lane],
+                )  # fmt: skip
+                # The actuator limits at their ENV offsets (the only entries drive reads).
+                lim = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, es[0, lane], es[1, lane])
+                tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated = drive(
+                    psi, cs, sn, u, v, r, xs[6, i, lane], xs[7, i, lane], vdx, vdy, adx, ady,
+                    cx, cy, gains, hull, 0, i, lim,
+                )  # fmt: skip
+                ks[0, i, lane] = vgx
+                ks[1, i, lane] = vgy
+                ks[2, i, lane] = r
+                ks[3, i, lane] = du
+                ks[4, i, lane] = dv
+                ks[5, i, lane] = dr
+                ks[6, i, lane] = e_u
+                ks[7, i, lane] = e_psi
+                sg[0, i, lane] = e_l
+                sg[1, i, lane] = e_a
+                sg[2, i, lane] = u_d
+                sg[3, i, lane] = v_d
+                sg[4, i, lane] = psi_d
+                sg[5, i, lane] = tau1
+                sg[6, i, lane] = tau3
+                sg[7, i, lane] = 1.0 if saturated else 0.0
+
+    lane_deriv = _jit.part(lane_deriv, key=key)
+
+    def run_block(
+        blk, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate,
+        noise, step0, n_steps, dt, record_every, tol,
+        rec_hunters, rec_invader, rec_signals, stats, status,
+    ):  # fmt: skip
+        borrow = _jit.borrow
+        b0 = blk * LANES
+        n_lanes = min(LANES, hunters.shape[0] - b0)
+        n, n_p = hunters.shape[1], invader.shape[1]
+        own = (
+            np.empty((N_STATE, n, n_lanes)), np.empty((N_STATE, n, n_lanes)),
+            np.empty((4, N_STATE, n, n_lanes)), np.empty((N_SIGNALS + 1, n, n_lanes)),
+            np.empty((n_lanes, n_p)), np.empty((n_lanes, n_p)), np.empty((4, n_lanes, n_p)),
+            np.empty((n_lanes, len(INVADER_SIGNALS))), np.empty((6, n_lanes)),
+            np.empty((2, n, n_lanes)), np.empty((10, n_lanes)), np.empty((9, n_lanes)),
+            np.empty((2, n_lanes)), np.empty((n, N_STATE)), np.empty((n, N_SIGNALS)),
+            np.empty((4, n, N_STATE)), np.ones(n_lanes, dtype=np.bool_),
+        )  # fmt: skip
+        xs, xt, ks, sg = borrow(own[0]), borrow(own[1]), borrow(own[2]), borrow(own[3])
+        ps, pt, qs, io = borrow(own[4]), borrow(own[5]), borrow(own[6]), borrow(own[7])
+        vs, ss, ws, gs = borrow(own[8]), borrow(own[9]), borrow(own[10]), borrow(own[11])
+        es, hrow, srow, krow = borrow(own[12]), borrow(own[13]), borrow(own[14]), borrow(own[15])
+        active = borrow(own[16])
+        hun, inv_in, st, stt = borrow(hunters), borrow(invader), borrow(stats), borrow(status)
+        vb, ib, eb, xb = borrow(vessel), borrow(ipar), borrow(env), borrow(estimate)
+        rec_h, rec_i, rec_s = borrow(rec_hunters), borrow(rec_invader), borrow(rec_signals)
+        # Structure of arrays: component, hunter, lane.
+        for lane in range(n_lanes):
+            b = b0 + lane
+            for i in range(n):
+                for c in range(N_STATE):
+                    xs[c, i, lane] = hun[b, i, c]
+                ss[0, i, lane] = slots[b, i, 0]
+                ss[1, i, lane] = slots[b, i, 1]
+            for c in range(n_p):
+                ps[lane, c] = inv_in[b, c]
+            for c in range(6):
+                vs[c, lane] = vb[b, c]
+            for c in range(9):
+                gs[c, lane] = gains[b, c]
+            ws[0, lane] = law[b, 0]
+            ws[1, lane] = law[b, 1]
+            es[0, lane] = eb[b, _TAU1_MAX]
+            es[1, lane] = eb[b, _TAU1_MAX + 1]
+        n_rec = rec_hunters.shape[0]
+        half = 0.5 * dt
+        sixth = dt / 6.0
+        alive = n_lanes
+        for s in range(n_steps + 1):
+            step = step0 + s
+            t = step * dt
+            lane_deriv(t, b0, xs, ps, vs, ss, ws, gs, es, ib, vb, eb, xb, ks[0], qs[0], sg, io)
+            record = n_rec > 0 and (s % record_every == 0 or s == n_steps)
+            r = s // record_every if s % record_every == 0 else n_rec - 1
+            for lane in range(n_lanes):
+                if not active[lane]:
+                    continue
+                saturated = False
+                for i in range(n):
+                    for c in range(N_STATE):
+                        hrow[i, c] = xs[c, i, lane]
+                    for c in range(N_SIGNALS):
+                        srow[i, c] = sg[c, i, lane]
+                    saturated = saturated or sg[N_SIGNALS, i, lane] != 0.0
+                _observe(step, hrow, srow, saturated, tol, st[b0 + lane], stt[b0 + lane])
+                if record:
+                    _record(r, b0 + lane, hrow, ps[lane], io[lane], srow, rec_h, rec_i, rec_s)
+            if s == n_steps:
+                break
+            for stage in range(1, 4):
+                c = half if stage < 3 else dt
+                _axpy_lanes(xt, xs, c, ks[stage - 1])
+                _axpy(pt, ps, c, qs[stage - 1])
+                lane_deriv(
+                    t + c, b0, xt, pt, vs, ss, ws, gs, es, ib, vb, eb, xb, ks[stage],
+                    qs[stage], sg, io,
+                )  # fmt: skip
+            for lane in range(n_lanes):
+                if not active[lane]:
+                    continue
+                for q in range(4):
+                    for i in range(n):
+                        krow[q, i, 0] = ks[q, 0, i, lane]
+                        krow[q, i, 1] = ks[q, 1, i, lane]
+                _path(sixth, krow, st[b0 + lane])
+            _rk4_combine_lanes(xs, sixth, ks, active)
+            for lane in range(n_lanes):
+                if not active[lane]:
+                    continue
+                for c in range(n_p):
+                    ps[lane, c] += sixth * (
+                        qs[0, lane, c] + 2.0 * qs[1, lane, c] + 2.0 * qs[2, lane, c]
+                        + qs[3, lane, c]
+                    )  # fmt: skip
+                for i in range(n):
+                    for c in range(N_STATE):
+                        hrow[i, c] = xs[c, i, lane]
+                code, vehicle = _check(hrow, ps[lane])
+                if code != OK:
+                    stt[b0 + lane, 0] = code
+                    stt[b0 + lane, 1] = step + 1
+                    stt[b0 + lane, 2] = vehicle
+                    active[lane] = False
+                    alive -= 1
+            if alive == 0:
+                break
+        for lane in range(n_lanes):
+            b = b0 + lane
+            for i in range(n):
+                for c in range(N_STATE):
+                    hun[b, i, c] = xs[c, i, lane]
+            for c in range(n_p):
+                inv_in[b, c] = ps[lane, c]
+        _jit.keep_alive(own)
+
+    run_block = _jit.part(run_block, key=key)
+
+    def run_lanes_serial(
+        hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
+        step0, n_steps, dt, record_every, tol,
+        rec_hunters, rec_invader, rec_signals, stats, status,
+    ):  # fmt: skip
+        for blk in range((hunters.shape[0] + LANES - 1) // LANES):
+            run_block(
+                blk, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
+                estimate, noise, step0, n_steps, dt, record_every, tol,
+                rec_hunters, rec_invader, rec_signals, stats, status,
+            )  # fmt: skip
+
+    def run_lanes_parallel(
+        hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
+        step0, n_steps, dt, record_every, tol,
+        rec_hunters, rec_invader, rec_signals, stats, status,
+    ):  # fmt: skip
+        for blk in numba.prange((hunters.shape[0] + LANES - 1) // LANES):
+            run_block(
+                blk, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
+                estimate, noise, step0, n_steps, dt, record_every, tol,
+                rec_hunters, rec_invader, rec_signals, stats, status,
+            )  # fmt: skip
+
+    return (
+        _jit.kernel(run_lanes_serial, key=key),
+        _jit.kernel(run_lanes_parallel, key=key, parallel=True),
+    )
+
+
+@_jit.part
+def _axpy_lanes(out, x, a, y):
+    """Out = x + a·y for (8, N, L) arrays; the inner loop over lanes is vectorised."""
+    for c in range(out.shape[0]):
+        for i in range(out.shape[1]):
+            for lane in range(out.shape[2]):
+                out[c, i, lane] = x[c, i, lane] + a * y[c, i, lane]
+
+
+@_jit.part
+def _rk4_combine_lanes(x, sixth, ks, active):
+    """Add (dt/6)(k1 + 2k2 + 2k3 + k4) to the lanes of x (8, N, L) that are still active."""
+    for c in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            for lane in range(x.shape[2]):
+                step = sixth * (
+                    ks[0, c, i, lane] + 2.0 * ks[1, c, i, lane] + 2.0 * ks[2, c, i, lane]
+                    + ks[3, c, i, lane]
+                )  # fmt: skip
+                x[c, i, lane] = x[c, i, lane] + step if active[lane] else x[c, i, lane]
 
 
 @_jit.part

@@ -12,11 +12,12 @@ import math
 import numpy as np
 
 from ._jit import part
+from .trig import atan2, sincos
 
 TWO_PI = 2.0 * math.pi
 
 
-@part
+@part(inline=True)
 def wrap_angle(a: float) -> float:
     """Wrap an angle to (−π, π] (ERRATA 6).
 
@@ -28,20 +29,18 @@ def wrap_angle(a: float) -> float:
 @part
 def body_to_earth(u: float, v: float, psi: float) -> tuple[float, float]:
     """Earth-frame velocity ``R(ψ)(u, v)`` from body velocities (paper eq. (1)), m/s."""
-    c = math.cos(psi)
-    s = math.sin(psi)
+    s, c = sincos(psi)
     return u * c - v * s, u * s + v * c
 
 
 @part
 def earth_to_body(vx: float, vy: float, psi: float) -> tuple[float, float]:
     """Body-frame velocity ``R(ψ)ᵀ(vx, vy)``: surge and sway components, m/s."""
-    c = math.cos(psi)
-    s = math.sin(psi)
+    s, c = sincos(psi)
     return vx * c + vy * s, -vx * s + vy * c
 
 
-@part
+@part(inline=True)
 def range_bearing(x: float, y: float, xp: float, yp: float) -> tuple[float, float, float, float]:
     """Range and bearing from a hunter at (x, y) to the invader at (xp, yp), eq. (4).
 
@@ -51,8 +50,8 @@ def range_bearing(x: float, y: float, xp: float, yp: float) -> tuple[float, floa
     """
     dx = xp - x
     dy = yp - y
-    dist = math.hypot(dx, dy)
-    return dist, math.atan2(dy, dx), dx / dist, dy / dist
+    dist = math.sqrt(dx * dx + dy * dy)
+    return dist, atan2(dy, dx), dx / dist, dy / dist
 
 
 def wrap(a: np.ndarray | float) -> np.ndarray:

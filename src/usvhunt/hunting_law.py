@@ -28,13 +28,13 @@ from ._jit import part
 from .geometry import range_bearing, wrap_angle
 
 
-@part
+@part(inline=True)
 def hunting_errors(dist: float, alpha: float, l_d: float, alpha_d: float) -> tuple[float, float]:
     """Eq. (9): ``(e_l, e_α) = (l − l_d, wrap(α − α_d))``, in m and rad."""
     return dist - l_d, wrap_angle(alpha - alpha_d)
 
 
-@part
+@part(inline=True)
 def desired_velocity(
     xp: float,
     yp: float,

@@ -33,6 +33,7 @@ from pydantic import ConfigDict, Field
 from ._jit import part
 from .autopilot import GAIN_PRESETS, PIDGains, pid_track
 from .errors import ConfigError, check_finite, check_positive
+from .trig import atan2, sincos
 from .vessel import vessel_rates
 
 TUNED_HEADING = GAIN_PRESETS["tuned"].heading
@@ -222,12 +223,14 @@ def harmonic_rates(t, p, hunters, params, vessel, dp, out):
     vx, vy, ax, ay = params[1], params[5], 0.0, 0.0
     if params[2] != 0.0:
         phase_x = params[3] * t + params[4]
-        vx += params[2] * math.sin(phase_x)
-        ax = params[2] * params[3] * math.cos(phase_x)
+        sin_x, cos_x = sincos(phase_x)
+        vx += params[2] * sin_x
+        ax = params[2] * params[3] * cos_x
     if params[6] != 0.0:
         phase_y = params[7] * t + params[8]
-        vy += params[6] * math.sin(phase_y)
-        ay = params[6] * params[7] * math.cos(phase_y)
+        sin_y, cos_y = sincos(phase_y)
+        vy += params[6] * sin_y
+        ay = params[6] * params[7] * cos_y
     _prescribed(vx, vy, ax, ay, params[0], dp, out)
 
 
@@ -256,7 +259,7 @@ def _prescribed(vx, vy, ax, ay, heading, dp, out):
     out[1] = vy
     out[2] = ax
     out[3] = ay
-    out[4] = math.atan2(vy, vx) if math.isnan(heading) else heading
+    out[4] = atan2(vy, vx) if math.isnan(heading) else heading
 
 
 @part
@@ -302,8 +305,7 @@ def evasive_rates(t, p, hunters, params, vessel, dp, out):
     )
     dx, dy, dpsi, du, dv, dr = vessel_rates(psi, u, v, r, tau1, tau3, vessel)
     dp[0], dp[1], dp[2], dp[3], dp[4], dp[5], dp[6], dp[7] = dx, dy, dpsi, du, dv, dr, e_u, e_psi
-    c = math.cos(psi)
-    s = math.sin(psi)
+    s, c = sincos(psi)
     # d/dt R(ψ)(u, v) = R(ψ)(u̇ − r v, v̇ + r u)
     bx = du - r * v
     by = dv + r * u

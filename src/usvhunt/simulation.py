@@ -155,6 +155,11 @@ def record_steps(n_steps: int, record_every: int) -> np.ndarray:
     return steps
 
 
+#: The smallest batch for which :meth:`BatchStepper.advance` picks the lane kernel by
+#: itself: below it, the per-scenario kernel is faster (``docs/performance.md``).
+LANES_MIN = 8
+
+
 class BatchStepper:
     """Advance B scenarios in pieces with the one compiled kernel (RL envs, interactive use).
 
@@ -192,8 +197,14 @@ class BatchStepper:
         record_every: int | None = None,
         parallel: bool = False,
         threads: int | None = None,
+        lanes: bool | None = None,
     ) -> BatchOutput:
-        """Integrate ``n_steps`` more steps; record every ``record_every``-th (None: ends)."""
+        """Integrate ``n_steps`` more steps; record every ``record_every``-th (None: ends).
+
+        ``lanes`` picks the lane kernel (hunters vectorised across scenarios, the same
+        results to the bit); None uses it where the configuration has one and the batch
+        has at least :data:`LANES_MIN` scenarios.
+        """
         w = self.work
         b, n = w.hunters.shape[:2]
         every = max(n_steps if record_every is None else record_every, 1)
@@ -208,15 +219,21 @@ class BatchStepper:
             self.step, int(n_steps), self.dt, int(every), self.tol,
             rec_h, rec_p, rec_s, self.stats, self.status,
         )  # fmt: skip
+        k = self.kernel
+        has_lanes = k.run_lanes_serial is not None
+        if lanes and not has_lanes:
+            raise ConfigError(f"lanes: configuration {k.config.key!r} has no lane kernel")
+        if lanes is None:
+            lanes = has_lanes and b >= LANES_MIN
         if parallel:
             previous = numba.get_num_threads()
             numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
             try:
-                self.kernel.run_parallel(*args)
+                (k.run_lanes_parallel if lanes else k.run_parallel)(*args)
             finally:
                 numba.set_num_threads(previous)
         else:
-            self.kernel.run_serial(*args)
+            (k.run_lanes_serial if lanes else k.run_serial)(*args)
         self.step += int(n_steps)
         return BatchOutput(
             time, rec_h, rec_p, rec_s, w, self.stats, self.status, self.dt, self.step
@@ -233,15 +250,19 @@ def run_batch(
     tol: tuple[float, ...] = (0.1, 0.05, 0.0),
     parallel: bool = False,
     threads: int | None = None,
+    lanes: bool | None = None,
 ) -> BatchOutput:
     """Integrate B scenarios with the kernel for ``config`` from t = 0 (``arrays`` untouched).
 
     ``record_every=None`` records only the first and the last sample (metrics only, no
     trajectories kept). ``parallel`` spreads scenarios over ``threads`` numba threads.
     ``tol`` is (max|e_l| [m], max|e_α| [rad]) and optionally the capture hold [s] (0).
+    ``lanes``: see :meth:`BatchStepper.advance`.
     """
     stepper = BatchStepper(config, arrays, dt=dt, tol=tol)
-    return stepper.advance(n_steps, record_every=record_every, parallel=parallel, threads=threads)
+    return stepper.advance(
+        n_steps, record_every=record_every, parallel=parallel, threads=threads, lanes=lanes
+    )
 
 
 def failure_reason(status_row: np.ndarray, dt: float) -> str | None:

@@ -14,7 +14,6 @@ no work, so with τ = 0 the kinetic energy ½(m11u² + m22v² + m33r²) decays a
 
 from __future__ import annotations
 
-import math
 from dataclasses import astuple, dataclass, fields
 
 import numpy as np
@@ -22,6 +21,7 @@ from pydantic import ConfigDict
 
 from ._jit import part
 from .errors import check_positive
+from .trig import sincos
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -49,7 +49,7 @@ class VesselParams:
         return np.array(astuple(self), dtype=np.float64)
 
 
-@part
+@part(inline=True)
 def vessel_rates(
     psi: float, u: float, v: float, r: float, tau1: float, tau3: float, p: np.ndarray
 ) -> tuple[float, float, float, float, float, float]:
@@ -58,13 +58,12 @@ def vessel_rates(
     ``p`` is :meth:`VesselParams.as_array`. Returns (ẋ, ẏ, ψ̇, u̇, v̇, ṙ) in m/s, rad/s,
     m/s², rad/s².
     """
-    c = math.cos(psi)
-    s = math.sin(psi)
+    s, c = sincos(psi)
     du, dv, dr = kinetics(u, v, r, tau1, tau3, p)
     return u * c - v * s, u * s + v * c, r, du, dv, dr
 
 
-@part
+@part(inline=True)
 def kinetics(
     u: float, v: float, r: float, tau1: float, tau3: float, p: np.ndarray
 ) -> tuple[float, float, float]:

@@ -1,0 +1,116 @@
+"""The lane kernel (hunters vectorised across scenarios) equals the per-scenario kernel.
+
+Both compose the same parts, and the lane kernel performs the same floating-point
+operations in the same order, so every output must be equal to the bit: final states,
+records, online metrics and failure status, also for batches that are not a multiple of
+the block size, for runs advanced in pieces and for runs that diverge.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from usvhunt.engine import LANES, KernelConfig, build_kernel, lanes_supported
+from usvhunt.errors import ConfigError
+from usvhunt.scenario import BUILTINS, get_scenario
+from usvhunt.simulation import BatchArrays, BatchStepper, run_batch, scenario_arrays
+
+
+def random_batch(
+    name: str, batch: int, seed: int, **changes
+) -> tuple[KernelConfig, BatchArrays, float]:
+    sc = get_scenario(name)
+    if changes:
+        sc = dataclasses.replace(sc, **changes)
+    one = scenario_arrays(sc)
+    tiled = {k: np.repeat(getattr(one, k), batch, axis=0) for k in BatchArrays.__dataclass_fields__}
+    rng = np.random.default_rng(seed)
+    h = tiled["hunters"]
+    n = h.shape[1]
+    rho = np.sqrt(rng.uniform(1.0, 100.0, (batch, n)))
+    theta = rng.uniform(0.0, 2.0 * math.pi, (batch, n))
+    h[:, :, 0] = sc.invader.x + rho * np.cos(theta)
+    h[:, :, 1] = sc.invader.y + rho * np.sin(theta)
+    h[:, :, 2] = rng.uniform(-math.pi, math.pi, (batch, n))
+    return sc.kernel_config(), BatchArrays(**tiled), sc.dt
+
+
+def assert_same(a, b):
+    for field in ("hunters", "invader", "signals", "stats", "status"):
+        x, y = getattr(a, field), getattr(b, field)
+        assert np.array_equal(x, y, equal_nan=True), field
+    assert np.array_equal(a.final.hunters, b.final.hunters, equal_nan=True)
+    assert np.array_equal(a.final.invader, b.final.invader, equal_nan=True)
+
+
+LANE_BUILTINS = sorted(n for n, s in BUILTINS.items() if lanes_supported(s.kernel_config()))
+
+
+def test_the_lane_builtins_cover_every_lane_option():
+    configs = {get_scenario(n).kernel_config() for n in LANE_BUILTINS}
+    assert {c.current for c in configs} == {"none", "drift", "compensated"}
+    assert {c.limits for c in configs} == {"none", "saturate"}
+
+
+@pytest.mark.parametrize("name", LANE_BUILTINS)
+def test_lanes_equal_the_per_scenario_kernel_to_the_bit(name):
+    config, arrays, dt = random_batch(name, LANES + 5, seed=len(name))
+    kw = {"dt": dt, "n_steps": 300, "record_every": 7, "tol": (0.1, 0.05, 1.0)}
+    row = run_batch(config, arrays, lanes=False, **kw)
+    lanes = run_batch(config, arrays, lanes=True, **kw)
+    assert_same(row, lanes)
+    assert np.isfinite(lanes.final.hunters).all()
+    assert (lanes.stats[:, 3] > 0).all()  # every hunter moved
+
+
+def test_model_autopilot_and_parallel_lanes_equal_the_per_scenario_kernel():
+    sc = get_scenario("paper-sinusoidal").with_autopilot("model")
+    config, arrays, dt = random_batch("paper-sinusoidal", 2 * LANES + 3, seed=5,
+                                      autopilot=sc.autopilot)  # fmt: skip
+    assert config.autopilot.kind == "model"
+    kw = {"dt": dt, "n_steps": 200, "record_every": None}
+    row = run_batch(config, arrays, lanes=False, **kw)
+    assert_same(row, run_batch(config, arrays, lanes=True, parallel=True, threads=2, **kw))
+
+
+def test_lanes_advanced_in_pieces_equal_one_call():
+    config, arrays, dt = random_batch("paper-constant", 11, seed=2)
+    one = BatchStepper(config, arrays, dt=dt)
+    whole = one.advance(250, lanes=True)
+    pieces = BatchStepper(config, arrays, dt=dt)
+    for _ in range(5):
+        last = pieces.advance(50, lanes=True)
+    row = BatchStepper(config, arrays, dt=dt)
+    for _ in range(5):
+        row_last = row.advance(50, lanes=False)
+    assert np.array_equal(whole.final.hunters, last.final.hunters)
+    assert_same(last, row_last)
+    # The boundary steps are observed twice in pieces (BatchStepper), so compare metrics
+    # that do not count steps.
+    assert np.array_equal(whole.stats[:, :4], last.stats[:, :4])
+
+
+def test_diverging_lanes_stop_like_the_per_scenario_kernel():
+    # The paper's gains at dt = 0.025 s make RK4 unstable (docs/claims.md); half the
+    # batch runs at a huge heading gain that diverges sooner, at different steps.
+    config, arrays, _ = random_batch("paper-constant", 20, seed=9)
+    arrays.gains[::2, 5] = 400.0
+    kw = {"dt": 0.025, "n_steps": 800, "record_every": 50}
+    row = run_batch(config, arrays, lanes=False, **kw)
+    lanes = run_batch(config, arrays, lanes=True, **kw)
+    assert_same(row, lanes)
+    failed = lanes.status[:, 0] != 0
+    assert failed.any()
+    assert len(set(lanes.status[failed, 1])) > 1  # at different steps
+
+
+def test_unsupported_configuration_is_refused_by_name():
+    config = KernelConfig(disturbance="multisine")
+    assert build_kernel(config).run_lanes_serial is None
+    _, arrays, dt = random_batch("paper-disturbed", 2, seed=0)
+    with pytest.raises(ConfigError, match=r"lanes.*multisine"):
+        run_batch(config, arrays, dt=dt, n_steps=2, lanes=True)
