@@ -19,6 +19,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 
 from usvhunt import sweep
+from usvhunt.simulation import LANES_MIN
 
 
 def timed(spec, base, out, **kw) -> float:
@@ -34,7 +35,8 @@ def main() -> None:
     parser.add_argument("--chunk-size", type=int, default=None)
     args = parser.parse_args()
     spec, base = sweep.spec_for_scenario("paper-constant", runs=args.runs, seed=0)
-    warm, _ = sweep.spec_for_scenario("paper-constant", runs=2, seed=0)
+    # Enough warm-up runs for the lane kernel (simulation.LANES_MIN) to be compiled too.
+    warm, _ = sweep.spec_for_scenario("paper-constant", runs=2 * LANES_MIN, seed=0)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for threads in (1, 2):

@@ -98,3 +98,22 @@ def test_disturbance_forms_and_seeds():
         assert math.isclose(abs(u), 0.3) and math.isclose(abs(v), 0.2) and r == psi == 0.0
     with pytest.raises(usvhunt.ConfigError, match="omega_max"):
         Disturbance(omega_min=2.0, omega_max=1.0)
+
+
+def test_deriv_refuses_output_buffers_smaller_than_the_layout():
+    from usvhunt.layout import INVADER_SIGNALS, SIGNALS
+    from usvhunt.scenario import get_scenario
+    from usvhunt.simulation import scenario_arrays
+
+    a = scenario_arrays(get_scenario("paper-constant"))
+    n = a.hunters.shape[1]
+    fixed = (a.hunters[0], a.invader[0], a.vessel[0], a.slots[0], a.law[0], a.gains[0],
+             a.invader_par[0], a.disturbance[0], a.inputs[0], a.env[0], a.estimate[0])  # fmt: skip
+    deriv = build_kernel(KernelConfig()).deriv
+    good = (np.empty((n, 8)), np.empty(8), np.empty((n, len(SIGNALS))),
+            np.empty(len(INVADER_SIGNALS)), np.empty((n, 4)))  # fmt: skip
+    deriv(0.0, *fixed, *good)
+    assert np.isfinite(good[0]).all()
+    short_iout = (*good[:3], np.empty(len(INVADER_SIGNALS) - 2), good[4])
+    with pytest.raises(ValueError, match="output buffer"):
+        deriv(0.0, *fixed, *short_iout)

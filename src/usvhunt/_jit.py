@@ -81,7 +81,7 @@ def part(fn: Callable | None = None, *, key: str = "", inline: bool = False) -> 
     if fn is None:
         return lambda f: part(f, key=key, inline=inline)
     fn = _rename(fn, key)
-    options = {"inline": "always"} if inline else {}
+    options = {"forceinline": True} if inline else {}
     return _stabilise(numba.njit(cache=False, error_model="numpy", **options)(fn), fn, key)
 
 

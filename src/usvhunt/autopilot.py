@@ -185,6 +185,12 @@ def pid_track(psi, u, v, r, z_u, z_psi, u_ref, du_ref, psi_ref, dpsi_ref, gains,
     """
     e_u = u_ref - u
     e_psi = wrap_angle(psi_ref - psi)
+    return pid_errors(e_u, e_psi, u, v, r, z_u, z_psi, du_ref, dpsi_ref, gains, vessel, on_error)
+
+
+@part(inline=True)
+def pid_errors(e_u, e_psi, u, v, r, z_u, z_psi, du_ref, dpsi_ref, gains, vessel, on_error):
+    """:func:`pid_track` given the errors e_u = u_ref − u [m/s] and e_ψ ∈ (−π, π] [rad]."""
     m11, m22, d11 = vessel[0], vessel[1], vessel[3]
     kpu, kiu, kdu, kpp, kip, kdp = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
     # u̇ = (τ1 + m22 v r − d11 u)/m11, so τ1 = P + k_du (u̇_ref − u̇) solves in closed form.
@@ -208,10 +214,16 @@ def model_track(psi, u, v, r, u_ref, du_ref, psi_ref, dpsi_ref, gains, vessel):
 
     (ψ̈_ref is not fed forward). Returns ``(τ1, τ3, e_u, e_ψ)`` like :func:`pid_track`.
     """
-    m11, m22, m33, d11, d33 = vessel[0], vessel[1], vessel[2], vessel[3], vessel[5]
-    k_u, omega, zeta = gains[6], gains[7], gains[8]
     e_u = u_ref - u
     e_psi = wrap_angle(psi_ref - psi)
+    return model_errors(e_u, e_psi, u, v, r, du_ref, dpsi_ref, gains, vessel)
+
+
+@part(inline=True)
+def model_errors(e_u, e_psi, u, v, r, du_ref, dpsi_ref, gains, vessel):
+    """:func:`model_track` given the errors e_u [m/s] and e_ψ ∈ (−π, π] [rad]."""
+    m11, m22, m33, d11, d33 = vessel[0], vessel[1], vessel[2], vessel[3], vessel[5]
+    k_u, omega, zeta = gains[6], gains[7], gains[8]
     tau1 = m11 * (du_ref + k_u * e_u) - m22 * v * r + d11 * u
     tau3 = m33 * (omega * omega * e_psi + 2.0 * zeta * omega * (dpsi_ref - r))
     tau3 += (m22 - m11) * u * v + d33 * r
@@ -249,13 +261,16 @@ def make_autopilot(options: AutopilotOptions):
             # d/dt (V·h) = V̇·h + V·ḣ with ḣ = r (−sin ψ, cos ψ)
             du_ref = adx * c + ady * s + r * v_d
         dpsi_d = (vdx * ady - vdy * adx) / speed2 if speed2 > 0.0 else 0.0
+        e_u = u_ref - u
+        # The heading error is e_ψ itself: wrapping (ψ + e_ψ) − ψ again would only add
+        # rounding (and latency).
         if model:
-            tau1, tau3, e_u, e_psi = model_track(
-                psi, u, v, r, u_ref, du_ref, psi_d, dpsi_d, gains, vessel
+            tau1, tau3, e_u, e_psi = model_errors(
+                e_u, e_psi, u, v, r, du_ref, dpsi_d, gains, vessel
             )
         else:
-            tau1, tau3, e_u, e_psi = pid_track(
-                psi, u, v, r, z_u, z_psi, u_ref, du_ref, psi_d, dpsi_d, gains, vessel, on_error
+            tau1, tau3, e_u, e_psi = pid_errors(
+                e_u, e_psi, u, v, r, z_u, z_psi, du_ref, dpsi_d, gains, vessel, on_error
             )
         return tau1, tau3, e_u, e_psi, u_d, v_d, wrap_angle(psi_d)
 

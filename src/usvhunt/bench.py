@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
-from .simulation import BatchArrays, run_batch, scenario_arrays
+from .simulation import LANES_MIN, BatchArrays, run_batch, scenario_arrays
 
 #: Where the plain-Python baseline lives in a source checkout.
 BASELINE_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "python_baseline.py"
@@ -76,6 +76,7 @@ def bench(
     seed: int = 0,
     baseline_steps: int = 300,
     min_time: float = 0.3,
+    lanes: bool | None = None,
 ) -> dict[str, Any]:
     """Measure the engine's vehicle-steps per second and the plain-Python baseline.
 
@@ -84,7 +85,9 @@ def bench(
     has passed (at least once) and the best time is kept. Returns a dict with
     ``vehicle_steps_per_s``, ``batch``, ``steps``, ``threads``, ``compile_s``,
     ``baseline_vehicle_steps_per_s`` (None outside a source checkout), ``wall_s`` (best
-    timed call), ``repeats`` and ``peak_rss_mb`` (of this process so far).
+    timed call), ``repeats``, ``peak_rss_mb`` (of this process so far) and ``kernel``
+    (``"lanes"``, vectorised across scenarios, or ``"per-scenario"``; ``lanes`` forces
+    one or the other, default as :meth:`usvhunt.simulation.BatchStepper.advance`).
     """
     import numba
 
@@ -104,7 +107,10 @@ def bench(
     config = KernelConfig()
     parallel = threads > 1
     n_hunters = arrays.hunters.shape[1]
+    if lanes is None:
+        lanes = batch >= LANES_MIN
     kw = {"dt": 0.01, "record_every": None, "parallel": parallel, "threads": threads}
+    kw["lanes"] = lanes
     t0 = time.perf_counter()
     run_batch(config, arrays, n_steps=1, **kw)  # compile or load from the disk cache
     compile_s = time.perf_counter() - t0
@@ -126,6 +132,7 @@ def bench(
         "wall_s": best,
         "repeats": repeats,
         "peak_rss_mb": _peak_rss_mb(),
+        "kernel": "lanes" if lanes else "per-scenario",
     }
 
 
@@ -134,7 +141,7 @@ def bench_text(result: dict[str, Any]) -> str:
     base = result["baseline_vehicle_steps_per_s"]
     lines = [
         f"paper-constant closed loop, B = {result['batch']} x 3 hunters, S = {result['steps']} "
-        f"steps, {result['threads']} thread(s)",
+        f"steps, {result['threads']} thread(s), {result['kernel']} kernel",
         f"  engine       {result['vehicle_steps_per_s']:.3g} vehicle-steps/s "
         f"(best of {result['repeats']}: {1e3 * result['wall_s']:.2f} ms)",
         f"  compile/load {result['compile_s']:.2f} s (warm-up, not in the figure above)",

@@ -150,7 +150,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from .bench import bench, bench_text
 
-    result = bench(batch=args.batch, steps=args.steps, threads=args.threads)
+    result = bench(batch=args.batch, steps=args.steps, threads=args.threads, lanes=args.lanes)
     print(json.dumps(result) if args.json else bench_text(result))
     return 0
 
@@ -309,6 +309,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=_positive_int, default=1000, help="RK4 steps S")
     p.add_argument("--threads", type=_positive_int, help="numba threads (default: all cores)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--lanes",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="force (--lanes) or forbid (--no-lanes) the kernel vectorised across scenarios "
+        "(default: used from 8 scenarios on)",
+    )
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("animate", help="simulate a scenario and write a GIF or MP4 animation")

@@ -60,13 +60,13 @@ class Current:
         return [self.vx, self.vy, self.ax, self.ay, self.omega, self.phase]
 
 
-@part
+@part(inline=True)
 def no_current(t, env):
     """Still water: V_c = 0."""
     return 0.0, 0.0
 
 
-@part
+@part(inline=True)
 def uniform_current(t, env):
     """V_c(t) from the environment row (fields ``current_*`` of engine.ENV), m/s."""
     c = CURRENT

@@ -92,7 +92,7 @@ class Disturbance:
         return out
 
 
-@part
+@part(inline=True)
 def no_disturbance(t, d, i):
     """The calm-water part: all four disturbance rates are zero."""
     return 0.0, 0.0, 0.0, 0.0

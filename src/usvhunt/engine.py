@@ -8,6 +8,11 @@ and composes the matching compiled parts into
 - ``run_serial`` / ``run_parallel``: fixed-step RK4 over a whole batch, the second with
   ``prange`` over scenarios. They are two functions because numba keys its disk cache on
   the function, not on ``parallel=``: one function compiled both ways silently runs serial.
+- ``run_lanes_serial`` / ``run_lanes_parallel``: the same integration, with the hunters of
+  blocks of :data:`LANES` scenarios laid out as structures of arrays so that the
+  right-hand side is vectorised across scenarios (:func:`_build_lanes`); the same results
+  to the bit, 2–3× faster for batches (``docs/performance.md``). Only for the
+  configurations of :func:`lanes_supported` (None otherwise).
 
 A choice is made by *which part is composed*, never by a flag tested inside the loop.
 Kernels are cached in memory per configuration and on disk by numba (see ``_jit.py``).
@@ -80,7 +85,7 @@ from .layout import (
     TOL,
 )
 from .safety import barrier_filter, no_safety
-from .trig import sincos
+from .trig import atan2, sincos
 from .vessel import kinetics
 
 __all__ = [
@@ -95,6 +100,7 @@ DIVERGENCE_BOUND = 1.0e3
 #: A hunter closer than this (m) to the invader makes the bearing undefined (ERRATA 3).
 MIN_RANGE = 1.0e-9
 N_STATE, N_SIGNALS, N_INPUTS, N_ENV = len(STATE), len(SIGNALS), 2, len(ENV)
+N_INVADER_SIGNALS = len(INVADER_SIGNALS)
 #: Heading alignment rate of kinematic (ideal-tracking) hunters, 1/s.
 KINEMATIC_TURN_RATE = 10.0
 
@@ -195,7 +201,7 @@ def _force_control(options: AutopilotOptions):
     def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i):
         u_d = vdx * c + vdy * s
         v_d = -vdx * s + vdy * c
-        return inputs[i, 0], inputs[i, 1], 0.0, 0.0, u_d, v_d, math.atan2(vdy, vdx)
+        return inputs[i, 0], inputs[i, 1], 0.0, 0.0, u_d, v_d, atan2(vdy, vdx)
 
     return _jit.part(control, key="forces", inline=True)
 
@@ -237,7 +243,7 @@ def _make_hunter(config: KernelConfig):
                 dhs[i, c] = 0.0
             dhs[i, 0] = vdx
             dhs[i, 1] = vdy
-            course = math.atan2(vdy, vdx)
+            course = atan2(vdy, vdx)
             # An ideal hunter also points along its motion: first-order alignment, 0.1 s.
             dhs[i, 2] = KINEMATIC_TURN_RATE * wrap_angle(course - hs[i, 2])
             sig[i, 0], sig[i, 1], sig[i, 2], sig[i, 3] = e_l, e_a, math.hypot(vdx, vdy), 0.0
@@ -350,7 +356,28 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
                 saturated = True
         return saturated
 
-    deriv = _jit.kernel(deriv, key=key)
+    rates = _jit.part(deriv, key=key, inline=True)
+
+    def deriv_entry(
+        t, hs, p, vessel, slots, law, gains, ipar, dist, inputs, env, est,
+        dhs, dp, sig, iout, vg,
+    ):  # fmt: skip
+        # The entry point for Python callers (solve_ivp): the parts write the buffers
+        # without bounds checks, so their sizes are checked here, once per call.
+        n = hs.shape[0]
+        if (
+            dhs.shape[0] < n or sig.shape[0] < n or vg.shape[0] < n or dp.shape[0] < p.shape[0]
+            or iout.shape[0] < N_INVADER_SIGNALS or sig.shape[1] < N_SIGNALS
+            or vg.shape[1] < 4 or dhs.shape[1] < N_STATE
+        ):  # fmt: skip
+            raise ValueError("deriv: an output buffer is smaller than the layout in engine.py")
+        return rates(
+            t, hs, p, vessel, slots, law, gains, ipar, dist, inputs, env, est, dhs, dp, sig,
+            iout, vg,
+        )  # fmt: skip
+
+    deriv_entry.__doc__ = deriv.__doc__
+    deriv = _jit.kernel(deriv_entry, key=key)
 
     def run_one(
         b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate,
@@ -380,25 +407,26 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
             step = step0 + s
             t = step * dt
             fix(step, t, p, est, nb, eb)
-            saturated = deriv(
-                t, hs, p, vb, sb, lb, gb, ib, db, ub, eb, est, ks[0], qs[0], sig, iout, vg
-            )
-            _observe(step, hs, sig, saturated, tol, stats_b, status_b)
-            if n_rec > 0 and (s % record_every == 0 or s == n_steps):
-                r = s // record_every if s % record_every == 0 else n_rec - 1
-                _record(r, b, hs, p, iout, sig, rec_h, rec_i, rec_s)
+            # The four RK4 stages share one call site of the right-hand side, which is
+            # inlined there (once: compile time stays small).
+            for stage in range(4):
+                c = 0.0 if stage == 0 else (half if stage < 3 else dt)
+                if stage > 0:
+                    _axpy(h_tmp, hs, c, ks[stage - 1])
+                    _axpy1(p_tmp, p, c, qs[stage - 1])
+                saturated = rates(
+                    t + c, hs if stage == 0 else h_tmp, p if stage == 0 else p_tmp,
+                    vb, sb, lb, gb, ib, db, ub, eb, est, ks[stage], qs[stage], sig, iout, vg,
+                )  # fmt: skip
+                if stage == 0:
+                    _observe(step, hs, sig, saturated, tol, stats_b, status_b)
+                    if n_rec > 0 and (s % record_every == 0 or s == n_steps):
+                        r = s // record_every if s % record_every == 0 else n_rec - 1
+                        _record(r, b, hs, p, iout, sig, rec_h, rec_i, rec_s)
+                    if s == n_steps:
+                        break
             if s == n_steps:
                 break
-            # Stages 2-4 share one call site, which keeps the compiled code (and the
-            # compile time) small: LLVM inlines deriv once per call site.
-            for stage in range(1, 4):
-                c = half if stage < 3 else dt
-                _axpy(h_tmp, hs, c, ks[stage - 1])
-                _axpy1(p_tmp, p, c, qs[stage - 1])
-                deriv(
-                    t + c, h_tmp, p_tmp, vb, sb, lb, gb, ib, db, ub, eb, est,
-                    ks[stage], qs[stage], sig, iout, vg,
-                )  # fmt: skip
             _path(dt / 6.0, ks, stats_b)
             _rk4_combine(hs, dt / 6.0, ks)
             _rk4_combine1(p, dt / 6.0, qs)
@@ -702,7 +730,7 @@ def _build_lanes(config: KernelConfig):
     )
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _axpy_lanes(out, x, a, y):
     """Out = x + a·y for (8, N, L) arrays; the inner loop over lanes is vectorised."""
     for c in range(out.shape[0]):
@@ -711,7 +739,7 @@ def _axpy_lanes(out, x, a, y):
                 out[c, i, lane] = x[c, i, lane] + a * y[c, i, lane]
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _rk4_combine_lanes(x, sixth, ks, active):
     """Add (dt/6)(k1 + 2k2 + 2k3 + k4) to the lanes of x (8, N, L) that are still active."""
     for c in range(x.shape[0]):
@@ -724,7 +752,7 @@ def _rk4_combine_lanes(x, sixth, ks, active):
                 x[c, i, lane] = x[c, i, lane] + step if active[lane] else x[c, i, lane]
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _axpy(out, x, a, y):
     """Out = x + a·y for (N, 8) arrays, without temporaries."""
     for i in range(out.shape[0]):
@@ -732,14 +760,14 @@ def _axpy(out, x, a, y):
             out[i, j] = x[i, j] + a * y[i, j]
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _axpy1(out, x, a, y):
     """Out = x + a·y for 1-D arrays, without temporaries."""
     for j in range(out.shape[0]):
         out[j] = x[j] + a * y[j]
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _rk4_combine(x, sixth, ks):
     """Add (dt/6)(k1 + 2k2 + 2k3 + k4) to the (N, 8) x in place; ``ks`` is (4, N, 8)."""
     for i in range(x.shape[0]):
@@ -747,14 +775,14 @@ def _rk4_combine(x, sixth, ks):
             x[i, j] += sixth * (ks[0, i, j] + 2.0 * ks[1, i, j] + 2.0 * ks[2, i, j] + ks[3, i, j])
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _rk4_combine1(x, sixth, ks):
     """Add (dt/6)(k1 + 2k2 + 2k3 + k4) to the 1-D x in place; ``ks`` is (4, n)."""
     for j in range(x.shape[0]):
         x[j] += sixth * (ks[0, j] + 2.0 * ks[1, j] + 2.0 * ks[2, j] + ks[3, j])
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _record(r, b, hs, p, iout, sig, rec_hunters, rec_invader, rec_signals):
     """Copy one sample into the record arrays (explicit loops: no shape-checked setitem)."""
     for i in range(hs.shape[0]):
@@ -764,23 +792,26 @@ def _record(r, b, hs, p, iout, sig, rec_hunters, rec_invader, rec_signals):
             rec_signals[r, b, i, j] = sig[i, j]
     rec_invader[r, b, 0] = p[0]
     rec_invader[r, b, 1] = p[1]
-    rec_invader[r, b, 2] = iout[4]
+    # ψ of a prescribed invader that follows its course is NaN until here (invader.py):
+    # its atan2 would otherwise be taken at every evaluation, only to be recorded.
+    psi = iout[4]
+    rec_invader[r, b, 2] = atan2(iout[6], iout[5]) if math.isnan(psi) else psi
     rec_invader[r, b, 3] = iout[0]
     rec_invader[r, b, 4] = iout[1]
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _path(sixth, ks, stats):
     """Add this RK4 step's displacement of every hunter to the total path length [m]."""
     total = 0.0
     for i in range(ks.shape[1]):
         dx = sixth * (ks[0, i, 0] + 2.0 * ks[1, i, 0] + 2.0 * ks[2, i, 0] + ks[3, i, 0])
         dy = sixth * (ks[0, i, 1] + 2.0 * ks[1, i, 1] + 2.0 * ks[2, i, 1] + ks[3, i, 1])
-        total += math.hypot(dx, dy)
+        total += math.sqrt(dx * dx + dy * dy)
     stats[3] += total
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _observe(step, hs, sig, saturated, tol, stats, status):
     """Online metrics at a step point: separation, peak inputs, settling and capture."""
     n = hs.shape[0]
@@ -809,7 +840,7 @@ def _observe(step, hs, sig, saturated, tol, stats, status):
             status[5] = step
 
 
-@_jit.part
+@_jit.part(inline=True)
 def _check(hs, p):
     """(code, vehicle) after a step: non-finite or runaway state, or a hunter on the invader."""
     for i in range(hs.shape[0]):

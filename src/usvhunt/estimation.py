@@ -70,7 +70,7 @@ class Sensing:
         return rng.standard_normal((n_steps // self.every(dt) + 1, 2))
 
 
-@part
+@part(inline=True)
 def true_invader(t, p, iout, est):
     """Perfect knowledge: (x, y, vx, vy, ax, ay) of the invader itself."""
     return p[0], p[1], iout[0], iout[1], iout[2], iout[3]
@@ -83,7 +83,7 @@ def estimated_invader(t, p, iout, est):
     return est[1] + est[2] * dt, est[6] + est[7] * dt, est[2], est[7], 0.0, 0.0
 
 
-@part
+@part(inline=True)
 def no_fix(step, t, p, est, noise, env):
     """Perfect knowledge needs no measurements."""
     return None

@@ -23,7 +23,8 @@ def wrap_angle(a: float) -> float:
 
     ``wrap_angle(π) == π`` and ``wrap_angle(−π) == π``, so the result is unique.
     """
-    return a - TWO_PI * math.ceil((a - math.pi) / TWO_PI)
+    # np.ceil keeps a float (math.ceil would convert to an integer and back).
+    return a - TWO_PI * np.ceil((a - math.pi) / TWO_PI)
 
 
 @part

@@ -33,7 +33,7 @@ from pydantic import ConfigDict, Field
 from ._jit import part
 from .autopilot import GAIN_PRESETS, PIDGains, pid_track
 from .errors import ConfigError, check_finite, check_positive
-from .trig import atan2, sincos
+from .trig import sincos
 from .vessel import vessel_rates
 
 TUNED_HEADING = GAIN_PRESETS["tuned"].heading
@@ -213,7 +213,7 @@ def sample_velocity(model: FunctionVelocity, dt: float, n_steps: int) -> np.ndar
     return out
 
 
-@part
+@part(inline=True)
 def harmonic_rates(t, p, hunters, params, vessel, dp, out):
     """Constant or sinusoidal prescribed velocity; ``params`` from :meth:`Invader.params`.
 
@@ -234,7 +234,7 @@ def harmonic_rates(t, p, hunters, params, vessel, dp, out):
     _prescribed(vx, vy, ax, ay, params[0], dp, out)
 
 
-@part
+@part(inline=True)
 def sampled_rates(t, p, hunters, params, vessel, dp, out):
     """Velocity table sampled every h = dt/2 (``params = [heading, h, v0x, v0y, v1x, …]``)."""
     h = params[1]
@@ -250,16 +250,19 @@ def sampled_rates(t, p, hunters, params, vessel, dp, out):
     _prescribed(v0x + frac * (v1x - v0x), v0y + frac * (v1y - v0y), ax, ay, params[0], dp, out)
 
 
-@part
+@part(inline=True)
 def _prescribed(vx, vy, ax, ay, heading, dp, out):
-    dp[:] = 0.0
+    for c in range(dp.shape[0]):  # a loop, not dp[:] = 0 (a shape-checked setitem)
+        dp[c] = 0.0
     dp[0] = vx
     dp[1] = vy
     out[0] = vx
     out[1] = vy
     out[2] = ax
     out[3] = ay
-    out[4] = atan2(vy, vx) if math.isnan(heading) else heading
+    out[4] = heading  # NaN: along the course, resolved only where recorded (engine._record)
+    out[5] = vx
+    out[6] = vy
 
 
 @part
@@ -314,3 +317,5 @@ def evasive_rates(t, p, hunters, params, vessel, dp, out):
     out[2] = c * bx - s * by
     out[3] = s * bx + c * by
     out[4] = psi
+    out[5] = dx
+    out[6] = dy

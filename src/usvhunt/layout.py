@@ -12,8 +12,10 @@ STATE = ("x", "y", "psi", "u", "v", "r", "z_u", "z_psi")
 #: Per-hunter signals recorded beside the state: hunting errors, desired body velocity and
 #: heading, inputs.
 SIGNALS = ("e_l", "e_alpha", "u_d", "v_d", "psi_d", "tau1", "tau3")
-#: Invader signals computed at every evaluation: earth-frame velocity, acceleration, heading.
-INVADER_SIGNALS = ("vx", "vy", "ax", "ay", "psi")
+#: Invader signals computed at every evaluation: earth-frame velocity over ground and its
+#: acceleration, heading (NaN: along the course through the water, resolved only where it
+#: is recorded), velocity through the water.
+INVADER_SIGNALS = ("vx", "vy", "ax", "ay", "psi", "wx", "wy")
 #: What is recorded of the invader: position, heading, earth-frame velocity.
 INVADER_RECORD = ("x", "y", "psi", "vx", "vy")
 #: The per-scenario environment row: current, actuator limits, safety filter, sensing.

@@ -26,7 +26,7 @@ from . import engine
 from .engine import KernelConfig, build_kernel
 from .errors import ConfigError, SimulationDiverged
 from .estimation import initial_estimate
-from .layout import INVADER_RECORD, SIGNALS, STATE, STATS, STATUS
+from .layout import INVADER_RECORD, INVADER_SIGNALS, SIGNALS, STATE, STATS, STATUS
 from .output import atomic_path
 from .scenario import Scenario, scenario_to_toml
 
@@ -393,7 +393,7 @@ def scenario_rhs(scenario: Scenario):
         a.vessel[0], a.slots[0], a.law[0], a.gains[0], a.invader_par[0], a.disturbance[0],
         a.inputs[0], a.env[0], a.estimate[0],
     )  # fmt: skip
-    scratch = (np.empty((n, len(SIGNALS))), np.empty(5), np.empty((n, 4)))
+    scratch = (np.empty((n, len(SIGNALS))), np.empty(len(INVADER_SIGNALS)), np.empty((n, 4)))
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         hs = np.ascontiguousarray(y[: 8 * n].reshape(n, 8))

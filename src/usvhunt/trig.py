@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ._jit import part
 
 # π/2 in three 33-bit parts: k·PIO2_1 and k·PIO2_2 are exact for |k| < 2^20 (fdlibm).
@@ -64,7 +66,7 @@ _PI = 3.14159265358979323846
 @part(inline=True)
 def sincos(x: float) -> tuple[float, float]:
     """``(sin x, cos x)`` for x in rad (module docstring: accuracy and range)."""
-    k = math.floor(x * _TWO_OVER_PI + 0.5)
+    k = np.floor(x * _TWO_OVER_PI + 0.5)  # a float: no round trip through an integer
     r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
     z = r * r
     sin_r = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
