@@ -507,9 +507,10 @@ def _build_lanes(config: KernelConfig):
     structure-of-arrays work arrays (component, hunter, lane), so that the inner loop of
     every right-hand-side evaluation runs over the block's scenarios with unit stride and
     LLVM vectorises it (the polynomial sin/cos/atan2 of :mod:`usvhunt.trig` make that
-    possible). The RK4 arithmetic is vectorised likewise. The invader (once per scenario
-    and evaluation) and the per-step bookkeeping (``_observe``, ``_record``, ``_path``,
-    ``_check``, on rows gathered from the block) are the per-scenario kernel's parts.
+    possible). The RK4 arithmetic and the per-step metrics (``_observe_lanes``,
+    ``_path_lanes``, and ``_screen_lanes`` before the exact ``_check``) run across lanes
+    likewise. The invader (once per scenario and evaluation), the recording and the
+    settling bookkeeping are the per-scenario kernel's parts, on rows of the block.
     Operations and their order are those of ``run_serial``, with no fast-math, so the
     results are the same to the bit (``tests/test_lanes.py``).
     """
@@ -599,12 +600,12 @@ def _build_lanes(config: KernelConfig):
             np.empty((n_lanes, len(INVADER_SIGNALS))), np.empty((6, n_lanes)),
             np.empty((2, n, n_lanes)), np.empty((10, n_lanes)), np.empty((9, n_lanes)),
             np.empty((2, n_lanes)), np.empty((n, N_STATE)), np.empty((n, N_SIGNALS)),
-            np.empty((4, n, N_STATE)), np.ones(n_lanes, dtype=np.bool_),
+            np.empty((5, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
         )  # fmt: skip
         xs, xt, ks, sg = borrow(own[0]), borrow(own[1]), borrow(own[2]), borrow(own[3])
         ps, pt, qs, io = borrow(own[4]), borrow(own[5]), borrow(own[6]), borrow(own[7])
         vs, ss, ws, gs = borrow(own[8]), borrow(own[9]), borrow(own[10]), borrow(own[11])
-        es, hrow, srow, krow = borrow(own[12]), borrow(own[13]), borrow(own[14]), borrow(own[15])
+        es, hrow, srow, acc = borrow(own[12]), borrow(own[13]), borrow(own[14]), borrow(own[15])
         active = borrow(own[16])
         hun, inv_in, st, stt = borrow(hunters), borrow(invader), borrow(stats), borrow(status)
         vb, ib, eb, xb = borrow(vessel), borrow(ipar), borrow(env), borrow(estimate)
@@ -637,18 +638,10 @@ def _build_lanes(config: KernelConfig):
             lane_deriv(t, b0, xs, ps, vs, ss, ws, gs, es, ib, vb, eb, xb, ks[0], qs[0], sg, io)
             record = n_rec > 0 and (s % record_every == 0 or s == n_steps)
             r = s // record_every if s % record_every == 0 else n_rec - 1
+            _observe_lanes(step, xs, sg, tol, st, stt, b0, active, acc)
             for lane in range(n_lanes):
-                if not active[lane]:
-                    continue
-                saturated = False
-                for i in range(n):
-                    for c in range(N_STATE):
-                        hrow[i, c] = xs[c, i, lane]
-                    for c in range(N_SIGNALS):
-                        srow[i, c] = sg[c, i, lane]
-                    saturated = saturated or sg[N_SIGNALS, i, lane] != 0.0
-                _observe(step, hrow, srow, saturated, tol, st[b0 + lane], stt[b0 + lane])
-                if record:
+                if record and active[lane]:
+                    _gather(xs, sg, lane, hrow, srow)
                     _record(r, b0 + lane, hrow, ps[lane], io[lane], srow, rec_h, rec_i, rec_s)
             if s == n_steps:
                 break
@@ -660,26 +653,19 @@ def _build_lanes(config: KernelConfig):
                     t + c, b0, xt, pt, vs, ss, ws, gs, es, ib, vb, eb, xb, ks[stage],
                     qs[stage], sg, io,
                 )  # fmt: skip
-            for lane in range(n_lanes):
-                if not active[lane]:
-                    continue
-                for q in range(4):
-                    for i in range(n):
-                        krow[q, i, 0] = ks[q, 0, i, lane]
-                        krow[q, i, 1] = ks[q, 1, i, lane]
-                _path(sixth, krow, st[b0 + lane])
+            _path_lanes(sixth, ks, st, b0, active, acc[0])
             _rk4_combine_lanes(xs, sixth, ks, active)
             for lane in range(n_lanes):
-                if not active[lane]:
+                if active[lane]:
+                    for c in range(n_p):
+                        ps[lane, c] += _increment(
+                            sixth, qs[0, lane, c], qs[1, lane, c], qs[2, lane, c], qs[3, lane, c]
+                        )
+            _screen_lanes(xs, ps, acc[1])
+            for lane in range(n_lanes):
+                if not active[lane] or acc[1, lane] == 0.0:
                     continue
-                for c in range(n_p):
-                    ps[lane, c] += sixth * (
-                        qs[0, lane, c] + 2.0 * qs[1, lane, c] + 2.0 * qs[2, lane, c]
-                        + qs[3, lane, c]
-                    )  # fmt: skip
-                for i in range(n):
-                    for c in range(N_STATE):
-                        hrow[i, c] = xs[c, i, lane]
+                _gather(xs, sg, lane, hrow, srow)
                 code, vehicle = _check(hrow, ps[lane])
                 if code != OK:
                     stt[b0 + lane, 0] = code
@@ -731,6 +717,16 @@ def _build_lanes(config: KernelConfig):
 
 
 @_jit.part(inline=True)
+def _gather(xs, sg, lane, hrow, srow):
+    """Copy one lane's hunters into rows: ``hrow`` (N, 8) states, ``srow`` (N, 7) signals."""
+    for i in range(xs.shape[1]):
+        for c in range(N_STATE):
+            hrow[i, c] = xs[c, i, lane]
+        for c in range(N_SIGNALS):
+            srow[i, c] = sg[c, i, lane]
+
+
+@_jit.part(inline=True)
 def _axpy_lanes(out, x, a, y):
     """Out = x + a·y for (8, N, L) arrays; the inner loop over lanes is vectorised."""
     for c in range(out.shape[0]):
@@ -745,9 +741,9 @@ def _rk4_combine_lanes(x, sixth, ks, active):
     for c in range(x.shape[0]):
         for i in range(x.shape[1]):
             for lane in range(x.shape[2]):
-                step = sixth * (
-                    ks[0, c, i, lane] + 2.0 * ks[1, c, i, lane] + 2.0 * ks[2, c, i, lane]
-                    + ks[3, c, i, lane]
+                step = _increment(
+                    sixth, ks[0, c, i, lane], ks[1, c, i, lane], ks[2, c, i, lane],
+                    ks[3, c, i, lane],
                 )  # fmt: skip
                 x[c, i, lane] = x[c, i, lane] + step if active[lane] else x[c, i, lane]
 
@@ -768,18 +764,24 @@ def _axpy1(out, x, a, y):
 
 
 @_jit.part(inline=True)
+def _increment(sixth, k1, k2, k3, k4):
+    """The RK4 increment (dt/6)(k1 + 2k2 + 2k3 + k4) of one component."""
+    return sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@_jit.part(inline=True)
 def _rk4_combine(x, sixth, ks):
     """Add (dt/6)(k1 + 2k2 + 2k3 + k4) to the (N, 8) x in place; ``ks`` is (4, N, 8)."""
     for i in range(x.shape[0]):
         for j in range(x.shape[1]):
-            x[i, j] += sixth * (ks[0, i, j] + 2.0 * ks[1, i, j] + 2.0 * ks[2, i, j] + ks[3, i, j])
+            x[i, j] += _increment(sixth, ks[0, i, j], ks[1, i, j], ks[2, i, j], ks[3, i, j])
 
 
 @_jit.part(inline=True)
 def _rk4_combine1(x, sixth, ks):
     """Add (dt/6)(k1 + 2k2 + 2k3 + k4) to the 1-D x in place; ``ks`` is (4, n)."""
     for j in range(x.shape[0]):
-        x[j] += sixth * (ks[0, j] + 2.0 * ks[1, j] + 2.0 * ks[2, j] + ks[3, j])
+        x[j] += _increment(sixth, ks[0, j], ks[1, j], ks[2, j], ks[3, j])
 
 
 @_jit.part(inline=True)
@@ -805,10 +807,27 @@ def _path(sixth, ks, stats):
     """Add this RK4 step's displacement of every hunter to the total path length [m]."""
     total = 0.0
     for i in range(ks.shape[1]):
-        dx = sixth * (ks[0, i, 0] + 2.0 * ks[1, i, 0] + 2.0 * ks[2, i, 0] + ks[3, i, 0])
-        dy = sixth * (ks[0, i, 1] + 2.0 * ks[1, i, 1] + 2.0 * ks[2, i, 1] + ks[3, i, 1])
+        dx = _increment(sixth, ks[0, i, 0], ks[1, i, 0], ks[2, i, 0], ks[3, i, 0])
+        dy = _increment(sixth, ks[0, i, 1], ks[1, i, 1], ks[2, i, 1], ks[3, i, 1])
         total += math.sqrt(dx * dx + dy * dy)
     stats[3] += total
+
+
+@_jit.part(inline=True)
+def _path_lanes(sixth, ks, stats, b0, active, acc):
+    """:func:`_path` for the lanes of a block (``ks`` (4, 8, N, L), ``acc`` (L,) scratch)."""
+    for lane in range(ks.shape[3]):
+        acc[lane] = 0.0
+    for i in range(ks.shape[2]):
+        for lane in range(ks.shape[3]):
+            dx = _increment(sixth, ks[0, 0, i, lane], ks[1, 0, i, lane], ks[2, 0, i, lane],
+                            ks[3, 0, i, lane])  # fmt: skip
+            dy = _increment(sixth, ks[0, 1, i, lane], ks[1, 1, i, lane], ks[2, 1, i, lane],
+                            ks[3, 1, i, lane])  # fmt: skip
+            acc[lane] += math.sqrt(dx * dx + dy * dy)
+    for lane in range(ks.shape[3]):
+        if active[lane]:
+            stats[b0 + lane, 3] += acc[lane]
 
 
 @_jit.part(inline=True)
@@ -828,6 +847,12 @@ def _observe(step, hs, sig, saturated, tol, stats, status):
         stats[2] = max(stats[2], abs(sig[i, 6]))
         if not (abs(sig[i, 0]) < tol[0] and abs(sig[i, 1]) < tol[1]):
             settled = False
+    _settle(step, settled, saturated, tol, stats, status)
+
+
+@_jit.part(inline=True)
+def _settle(step, settled, saturated, tol, stats, status):
+    """The settling and capture bookkeeping of :func:`_observe` for one scenario."""
     if saturated:
         stats[4] += 1.0
     if not settled:
@@ -838,6 +863,68 @@ def _observe(step, hs, sig, saturated, tol, stats, status):
             status[4] = step
         if status[5] < 0 and step - status[4] >= tol[2]:
             status[5] = step
+
+
+@_jit.part(inline=True)
+def _observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
+    """:func:`_observe` for the lanes of a block, the same operations in the same order.
+
+    ``xs`` (8, N, L) states, ``sg`` (8, N, L) signals and saturation flags, ``acc``
+    (5, L) scratch; the accumulations run across lanes (vectorised), the settling
+    bookkeeping per active lane.
+    """
+    n, n_lanes = xs.shape[1], xs.shape[2]
+    for lane in range(n_lanes):
+        acc[0, lane] = stats[b0 + lane, 0] * stats[b0 + lane, 0]
+        acc[1, lane] = stats[b0 + lane, 1]
+        acc[2, lane] = stats[b0 + lane, 2]
+        acc[3, lane] = 1.0
+        acc[4, lane] = 0.0
+    for i in range(n):
+        for j in range(i + 1, n):
+            for lane in range(n_lanes):
+                dx = xs[0, i, lane] - xs[0, j, lane]
+                dy = xs[1, i, lane] - xs[1, j, lane]
+                acc[0, lane] = min(acc[0, lane], dx * dx + dy * dy)
+    for i in range(n):
+        for lane in range(n_lanes):
+            acc[1, lane] = max(acc[1, lane], abs(sg[5, i, lane]))
+            acc[2, lane] = max(acc[2, lane], abs(sg[6, i, lane]))
+            ok = abs(sg[0, i, lane]) < tol[0] and abs(sg[1, i, lane]) < tol[1]
+            acc[3, lane] = acc[3, lane] if ok else 0.0
+            acc[4, lane] = 1.0 if sg[N_SIGNALS, i, lane] != 0.0 else acc[4, lane]
+    for lane in range(n_lanes):
+        if active[lane]:
+            b = b0 + lane
+            stats[b, 0] = math.sqrt(acc[0, lane])
+            stats[b, 1] = acc[1, lane]
+            stats[b, 2] = acc[2, lane]
+            _settle(step, acc[3, lane] != 0.0, acc[4, lane] != 0.0, tol, stats[b], status[b])
+
+
+@_jit.part(inline=True)
+def _screen_lanes(xs, ps, flags):
+    """Flag the lanes (``flags`` (L,), 1.0) in which :func:`_check` could find a failure.
+
+    A cheap test across lanes (vectorised): any non-finite or runaway hunter state or a
+    hunter within MIN_RANGE of the invader; the flagged lanes then get the exact check.
+    """
+    n, n_lanes = xs.shape[1], xs.shape[2]
+    for lane in range(n_lanes):
+        flags[lane] = 0.0
+    for i in range(n):
+        for lane in range(n_lanes):
+            bad = False
+            for c in range(N_STATE):
+                bad = bad or not math.isfinite(xs[c, i, lane])
+            speed = max(abs(xs[3, i, lane]), abs(xs[4, i, lane]), abs(xs[5, i, lane]))
+            dx = ps[lane, 0] - xs[0, i, lane]
+            dy = ps[lane, 1] - xs[1, i, lane]
+            bad = bad or speed > DIVERGENCE_BOUND or dx * dx + dy * dy < MIN_RANGE * MIN_RANGE
+            flags[lane] = 1.0 if bad else flags[lane]
+    for lane in range(n_lanes):
+        for c in range(ps.shape[1]):
+            flags[lane] = flags[lane] if math.isfinite(ps[lane, c]) else 1.0
 
 
 @_jit.part(inline=True)
