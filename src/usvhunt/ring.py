@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from .errors import ConfigError, check_positive
 
@@ -37,6 +36,9 @@ def assign_slots(starts: np.ndarray, slots: np.ndarray) -> np.ndarray:
     ``starts`` and ``slots`` are (N, 2) positions [m]; hunter i then takes slot perm[i].
     """
     cost = np.linalg.norm(starts[:, None, :] - slots[None, :, :], axis=-1)
+    # Imported here: scipy.optimize costs 0.3 s at start-up, needed only for assignment.
+    from scipy.optimize import linear_sum_assignment
+
     rows, cols = linear_sum_assignment(cost)
     perm = np.empty_like(cols)
     perm[rows] = cols
