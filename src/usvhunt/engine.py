@@ -440,36 +440,13 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
 
     run_one = _jit.part(run_one, key=key)
 
-    def run_serial(
-        hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
-        step0, n_steps, dt, record_every, tol,
-        rec_hunters, rec_invader, rec_signals, stats, status,
-    ):  # fmt: skip
-        for b in range(hunters.shape[0]):
-            run_one(
-                b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
-                estimate, noise, step0, n_steps, dt, record_every, tol,
-                rec_hunters, rec_invader, rec_signals, stats, status,
-            )  # fmt: skip
-
-    def run_parallel(
-        hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
-        step0, n_steps, dt, record_every, tol,
-        rec_hunters, rec_invader, rec_signals, stats, status,
-    ):  # fmt: skip
-        for b in numba.prange(hunters.shape[0]):
-            run_one(
-                b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
-                estimate, noise, step0, n_steps, dt, record_every, tol,
-                rec_hunters, rec_invader, rec_signals, stats, status,
-            )  # fmt: skip
-
+    run_serial, run_parallel = _batch_loops(run_one, _one_per_scenario, key)
     lanes = _build_lanes(config) if lanes_supported(config) else (None, None)
     return Kernel(
         config=config,
         deriv=deriv,
-        run_serial=_jit.kernel(run_serial, key=key),
-        run_parallel=_jit.kernel(run_parallel, key=key, parallel=True),
+        run_serial=run_serial,
+        run_parallel=run_parallel,
         run_lanes_serial=lanes[0],
         run_lanes_parallel=lanes[1],
     )
@@ -686,34 +663,54 @@ def _build_lanes(config: KernelConfig):
 
     run_block = _jit.part(run_block, key=key)
 
-    def run_lanes_serial(
+    return _batch_loops(run_block, _blocks, key)
+
+
+def _batch_loops(body, units, key: str):
+    """Compile the serial and the ``prange`` batch loops around ``body``.
+
+    ``body(u, hunters, …, status)`` integrates work unit u (a scenario, or a block of
+    lanes) of the batch; ``units(B)`` is the number of units of a batch of B scenarios.
+    Returns ``(serial, parallel)``, both with the signature of ``run_serial``.
+    """
+
+    def serial(
         hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
         step0, n_steps, dt, record_every, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
-        for blk in range((hunters.shape[0] + LANES - 1) // LANES):
-            run_block(
-                blk, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
+        for u in range(units(hunters.shape[0])):
+            body(
+                u, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
                 estimate, noise, step0, n_steps, dt, record_every, tol,
                 rec_hunters, rec_invader, rec_signals, stats, status,
             )  # fmt: skip
 
-    def run_lanes_parallel(
+    def parallel(
         hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
         step0, n_steps, dt, record_every, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
-        for blk in numba.prange((hunters.shape[0] + LANES - 1) // LANES):
-            run_block(
-                blk, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
+        for u in numba.prange(units(hunters.shape[0])):
+            body(
+                u, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
                 estimate, noise, step0, n_steps, dt, record_every, tol,
                 rec_hunters, rec_invader, rec_signals, stats, status,
             )  # fmt: skip
 
-    return (
-        _jit.kernel(run_lanes_serial, key=key),
-        _jit.kernel(run_lanes_parallel, key=key, parallel=True),
-    )
+    return _jit.kernel(serial, key=key), _jit.kernel(parallel, key=key, parallel=True)
+
+
+@_jit.part(inline=True)
+def _one_per_scenario(batch):
+    """Work units of the per-scenario kernel: one per scenario."""
+    return batch
+
+
+@_jit.part(inline=True)
+def _blocks(batch):
+    """Work units of the lane kernel: blocks of LANES scenarios, the last one partial."""
+    return (batch + LANES - 1) // LANES
 
 
 @_jit.part(inline=True)
