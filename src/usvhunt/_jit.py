@@ -75,8 +75,10 @@ def part(fn: Callable | None = None, *, key: str = "", inline: bool = False) -> 
     """Compile ``fn`` as a kernel part: nopython mode, not cached on disk, stable identity.
 
     Factories that build several variants of one closure pass a ``key`` naming the variant.
-    ``inline=True`` inlines the part into its callers in numba's IR, whatever LLVM's
-    inlining heuristics would decide (use as ``@part(inline=True)``).
+    ``inline=True`` marks the part ``alwaysinline`` for LLVM, whatever its inlining
+    heuristics would decide (use as ``@part(inline=True)``); the lane kernel vectorises
+    only a loop whose parts are all inlined. (numba's own ``inline="always"`` gives the
+    same speed but triples the compile time of the parallel kernels.)
     """
     if fn is None:
         return lambda f: part(f, key=key, inline=inline)

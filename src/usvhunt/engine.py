@@ -472,7 +472,7 @@ def lanes_supported(config: KernelConfig) -> bool:
 _TAU1_MAX = ENV.index("tau1_max")
 assert _TAU1_MAX == 6 and ENV.index("tau3_max") == 7  # the lane kernel's `lim` tuple
 
-#: Scenarios per block of the lane kernel: a block's working set (≈ 1.6 kB per scenario
+#: Scenarios per block of the lane kernel: a block's working set (≈ 2 kB per scenario
 #: with 3 hunters) stays in the L2 cache, and blocks are what threads share out.
 LANES = 64
 
