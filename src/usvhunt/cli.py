@@ -314,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
         action=argparse.BooleanOptionalAction,
         default=None,
         help="force (--lanes) or forbid (--no-lanes) the kernel vectorised across scenarios "
-        "(default: used from 8 scenarios on)",
+        "(default: used from 16 scenarios on)",
     )
     p.set_defaults(func=_cmd_bench)
 

@@ -157,7 +157,7 @@ def record_steps(n_steps: int, record_every: int) -> np.ndarray:
 
 #: The smallest batch for which :meth:`BatchStepper.advance` picks the lane kernel by
 #: itself: below it, the per-scenario kernel is faster (``docs/performance.md``).
-LANES_MIN = 8
+LANES_MIN = 16
 
 
 class BatchStepper:
