@@ -191,6 +191,16 @@ def test_table_is_independent_of_chunking_and_threads(tmp_path):
     assert ref.equals(table(run(tmp_path, "c", data, chunk_size=4, threads=1)))
 
 
+def test_lane_kernel_chunks_give_the_per_scenario_table(tmp_path):
+    from usvhunt.simulation import LANES_MIN
+
+    data = {"runs": LANES_MIN + 4, "seed": 12, "overrides": SHORT}
+    lanes = table(run(tmp_path, "a", data, chunk_size=1000))  # one chunk: the lane kernel
+    rows = table(run(tmp_path, "b", data, chunk_size=LANES_MIN - 1))  # per-scenario kernel
+    assert lanes.num_rows == LANES_MIN + 4
+    assert lanes.equals(rows)
+
+
 def test_rows_match_a_plain_simulation(tmp_path):
     from usvhunt.scenario import scenario_from_dict
     from usvhunt.simulation import scenario_arrays, simulate
