@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Polygon
 
-from .errors import ConfigError, check_positive
+from .errors import ConfigError, check_integer, check_positive
 from .output import atomic_path
 from .plots import INVADER_COLOR, _colors, hull_outline
 from .scenario import Scenario
@@ -160,8 +160,7 @@ def render_frames(
     check_positive("fps", fps)
     check_positive("speed", speed)
     check_positive("trail", trail)
-    if isinstance(size, bool) or not isinstance(size, int) or size < 64:
-        raise ConfigError(f"size must be an integer number of pixels >= 64, got {size!r}")
+    check_integer("size", size, 64)  # pixels
     sc = result.scenario
     poses = np.concatenate([result.hunters[..., :3], result.invader[:, None, :3]], axis=1)
     ring = max(h.l_d for h in sc.hunters)

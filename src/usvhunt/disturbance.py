@@ -22,7 +22,7 @@ import numpy as np
 from pydantic import ConfigDict
 
 from ._jit import part
-from .errors import ConfigError, check_nonnegative, check_positive
+from .errors import ConfigError, check_integer, check_nonnegative, check_positive
 
 CHANNELS = ("u", "v", "r", "psi")
 
@@ -50,10 +50,7 @@ class Disturbance:
     def __post_init__(self) -> None:
         for name in CHANNELS:
             check_nonnegative(name, getattr(self, name))
-        if isinstance(self.components, bool) or not isinstance(self.components, int):
-            raise ConfigError(f"components must be an integer, got {self.components!r}")
-        if self.components < 1:
-            raise ConfigError(f"components must be >= 1, got {self.components!r}")
+        check_integer("components", self.components, 1)
         check_positive("omega_min", self.omega_min)
         check_positive("omega_max", self.omega_max)
         if self.omega_max < self.omega_min:

@@ -38,6 +38,12 @@ def check_finite(name: str, value: float) -> None:
         raise ConfigError(f"{name} must be finite, got {value!r}")
 
 
+def check_integer(name: str, value: int, minimum: int) -> None:
+    """Raise :class:`ConfigError` unless ``value`` is an integer (not a bool) ≥ ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+
 def check_positive(name: str, value: float) -> None:
     """Raise :class:`ConfigError` unless ``value`` is finite and > 0."""
     check_finite(name, value)

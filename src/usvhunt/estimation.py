@@ -23,7 +23,7 @@ import numpy as np
 from pydantic import ConfigDict
 
 from ._jit import part
-from .errors import ConfigError, check_nonnegative, check_positive
+from .errors import ConfigError, check_integer, check_nonnegative, check_positive
 from .layout import SENSE
 
 #: Layout of one scenario's estimator row.
@@ -52,8 +52,7 @@ class Sensing:
         check_positive("period", self.period)
         check_nonnegative("noise", self.noise)
         check_positive("process_noise", self.process_noise)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+        check_integer("seed", self.seed, 0)
 
     def every(self, dt: float) -> int:
         """Steps between fixes; raises if ``period`` is not a whole number of steps."""

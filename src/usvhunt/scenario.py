@@ -28,7 +28,7 @@ from .autopilot import GAIN_PRESETS, AutopilotOptions, Gains, gains_preset
 from .current import Current
 from .disturbance import Disturbance
 from .engine import MIN_RANGE, KernelConfig
-from .errors import ConfigError, check_finite, check_nonnegative, check_positive
+from .errors import ConfigError, check_finite, check_integer, check_nonnegative, check_positive
 from .estimation import Sensing
 from .invader import (
     ConstantVelocity,
@@ -148,10 +148,7 @@ class Scenario:
             raise ConfigError(
                 f"t_final ({self.t_final!r}) must be a whole number of steps dt ({self.dt!r})"
             )
-        if isinstance(self.record_every, bool) or not isinstance(self.record_every, int):
-            raise ConfigError(f"record_every must be an integer, got {self.record_every!r}")
-        if self.record_every < 1:
-            raise ConfigError(f"record_every must be >= 1, got {self.record_every!r}")
+        check_integer("record_every", self.record_every, 1)
         check_finite("ring_phase", self.ring_phase)
         check_finite("ring_rate", self.ring_rate)
         if not self.hunters:

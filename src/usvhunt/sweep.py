@@ -50,7 +50,7 @@ import numpy as np
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .errors import ConfigError
+from .errors import ConfigError, check_integer
 from .output import atomic_path, write_json
 from .scenario import BUILTINS, get_scenario, scenario_from_dict
 
@@ -78,17 +78,19 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+#: A finite float (pydantic rejects inf and nan and names the field).
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
 class Uniform(_Model):
     """U(low, high): a float drawn uniformly."""
 
     dist: Literal["uniform"]
-    low: float
-    high: float
+    low: Finite
+    high: Finite
 
     @model_validator(mode="after")
     def _order(self) -> Uniform:
-        if not (math.isfinite(self.low) and math.isfinite(self.high)):
-            raise ValueError(f"low and high must be finite, got {self.low!r}, {self.high!r}")
         if self.high < self.low:
             raise ValueError(f"high ({self.high!r}) must be >= low ({self.low!r})")
         return self
@@ -98,16 +100,8 @@ class Normal(_Model):
     """N(mean, std²): a float drawn from a normal distribution."""
 
     dist: Literal["normal"]
-    mean: float
-    std: float
-
-    @model_validator(mode="after")
-    def _spread(self) -> Normal:
-        if not (math.isfinite(self.mean) and math.isfinite(self.std)):
-            raise ValueError(f"mean and std must be finite, got {self.mean!r}, {self.std!r}")
-        if self.std < 0:
-            raise ValueError(f"std must be >= 0, got {self.std!r}")
-        return self
+    mean: Finite
+    std: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 
 
 Value = bool | int | float | str
@@ -158,15 +152,13 @@ class InitialPoses(_Model):
     """
 
     kind: Literal["disc", "none"] = "disc"
-    r_min: float = DEFAULT_R_MIN
-    r_max: float = DEFAULT_R_MAX
+    r_min: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = DEFAULT_R_MIN
+    r_max: Finite = DEFAULT_R_MAX
 
     @model_validator(mode="after")
     def _radii(self) -> InitialPoses:
-        if not (math.isfinite(self.r_min) and self.r_min > 0):
-            raise ValueError(f"r_min must be finite and > 0, got {self.r_min!r}")
-        if not (math.isfinite(self.r_max) and self.r_max >= self.r_min):
-            raise ValueError(f"r_max ({self.r_max!r}) must be finite and >= r_min")
+        if self.r_max < self.r_min:
+            raise ValueError(f"r_max ({self.r_max!r}) must be >= r_min ({self.r_min!r})")
         return self
 
 
@@ -882,8 +874,7 @@ def run_sweep(
     parallelism = _cpu_count() if workers is None else max(1, workers)
     if chunk_size is None:
         chunk_size = _default_chunk_size(plan.total_runs, parallelism)
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
-        raise ConfigError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    check_integer("chunk_size", chunk_size, 1)
     write_json(out / MANIFEST, _manifest(plan, chunk_size))
     return _execute(
         plan, out, chunk_size, workers, scheduler, threads, progress, figures, resumed=False

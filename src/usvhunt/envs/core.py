@@ -62,7 +62,7 @@ from typing import Literal
 import numpy as np
 
 from .. import engine
-from ..errors import ConfigError, check_nonnegative, check_positive
+from ..errors import ConfigError, check_integer, check_nonnegative, check_positive
 from ..geometry import wrap
 from ..scenario import Scenario, get_scenario
 from ..simulation import BatchStepper, scenario_arrays
@@ -135,10 +135,7 @@ class EnvOptions:
     def __post_init__(self) -> None:
         if self.action not in ("forces", "references"):
             raise ConfigError(f"action must be 'forces' or 'references', got {self.action!r}")
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int):
-            raise ConfigError(f"substeps must be an integer, got {self.substeps!r}")
-        if self.substeps < 1:
-            raise ConfigError(f"substeps must be >= 1, got {self.substeps!r}")
+        check_integer("substeps", self.substeps, 1)
         for name in ("tau1_max", "tau3_max", "speed_max"):
             check_positive(name, getattr(self, name))
         for name in ("position_noise", "heading_noise"):
