@@ -16,7 +16,7 @@ from usvhunt.current import Current
 from usvhunt.engine import KernelConfig
 from usvhunt.estimation import Sensing
 from usvhunt.invader import EvasiveMotion, _flee_direction
-from usvhunt.layout import ENV, LIMITS, SAFETY
+from usvhunt.layout import ENV, SAFETY
 from usvhunt.ring import assign_slots, even_slots, random_starts
 from usvhunt.safety import Safety, barrier_filter
 from usvhunt.simulation import run_batch, scenario_arrays
@@ -181,9 +181,7 @@ def test_errors_grow_with_sensing_noise(metrics):
 
 @given(st.floats(-10, 10), st.floats(-10, 10), st.floats(-1, 1), st.floats(-1, 1))
 def test_saturation_clips_and_freezes_the_pushing_integrator(t1, t3, eu, ep):
-    env = np.zeros(len(ENV))
-    env[LIMITS], env[LIMITS + 1] = 2.0, 0.5
-    c1, c3, zu, zp, sat = saturate(t1, t3, eu, ep, env)
+    c1, c3, zu, zp, sat = saturate(t1, t3, eu, ep, 2.0, 0.5)
     if abs(t3) <= 0.5:
         assert zp == ep
     assert abs(c1) <= 2.0 and abs(c3) <= 0.5

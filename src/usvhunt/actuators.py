@@ -15,7 +15,6 @@ from pydantic import ConfigDict
 
 from ._jit import part
 from .errors import check_positive
-from .layout import LIMITS
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -43,7 +42,7 @@ class Limits:
 
 
 @part(inline=True)
-def no_limits(tau1, tau3, e_u, e_psi, env):
+def no_limits(tau1, tau3, e_u, e_psi, tau1_max, tau3_max):
     """Unlimited actuators: inputs and integrator rates pass through; never saturated."""
     return tau1, tau3, e_u, e_psi, False
 
@@ -58,11 +57,11 @@ def _clip(tau, limit, err):
 
 
 @part(inline=True)
-def saturate(tau1, tau3, e_u, e_psi, env):
-    """Clip (τ1, τ3) to the limits in ``env``; freeze an integrator pushing into a limit.
+def saturate(tau1, tau3, e_u, e_psi, tau1_max, tau3_max):
+    """Clip (τ1, τ3) to ±(τ1_max [N], τ3_max [N·m]); freeze an integrator pushing into a limit.
 
     Returns ``(τ1, τ3, ż_u, ż_ψ, saturated)``.
     """
-    t1, zu, s1 = _clip(tau1, env[LIMITS], e_u)
-    t3, zp, s3 = _clip(tau3, env[LIMITS + 1], e_psi)
+    t1, zu, s1 = _clip(tau1, tau1_max, e_u)
+    t3, zp, s3 = _clip(tau3, tau3_max, e_psi)
     return t1, t3, zu, zp, s1 or s3

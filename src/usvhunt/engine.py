@@ -78,6 +78,7 @@ from .layout import (
     GAINS,
     INVADER_RECORD,
     INVADER_SIGNALS,
+    LIMITS,
     SIGNALS,
     STATE,
     STATS,
@@ -270,7 +271,7 @@ def _make_hunter(config: KernelConfig):
             e_l, e_a = hunting_errors(dist_i, alpha, l_d, a_d)
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated = drive(
             psi, vg[i, 2], vg[i, 3], u, v, r, hs[i, 6], hs[i, 7], vdx, vdy, adx, ady, cx, cy,
-            gains, vessel, inputs, i, env,
+            gains, vessel, inputs, i, env[LIMITS], env[LIMITS + 1],
         )  # fmt: skip
         d_u, d_v, d_r, d_psi = disturb(t, dist, i)
         # Kinematics (1) plus the current: the ground velocity computed once in ``deriv``.
@@ -293,10 +294,10 @@ def _make_drive(config: KernelConfig):
     """Compose the inner loop of a dynamic hunter: from V_id to the body accelerations.
 
     Signature: ``drive(ψ, cos ψ, sin ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, cx, cy,
-    gains, vessel, inputs, i, env) -> (τ1, τ3, e_u, e_ψ, u_d, v_d, ψ_d, u̇, v̇, ṙ,
-    saturated)``: the current compensation, the controller, the actuator limits and
+    gains, vessel, inputs, i, τ1_max, τ3_max) -> (τ1, τ3, e_u, e_ψ, u_d, v_d, ψ_d, u̇, v̇,
+    ṙ, saturated)``: the current compensation, the controller, the actuator limits and
     eq. (2). Shared by the per-scenario and the lane kernels, so both step the same law.
-    ``gains``, ``vessel`` and ``env`` may be arrays or tuples (constant indices only).
+    ``gains`` and ``vessel`` may be arrays or tuples (constant indices only).
     """
     compensate = config.current == "compensated"
     control = _CONTROLS[config.control](config.autopilot)
@@ -304,7 +305,7 @@ def _make_drive(config: KernelConfig):
 
     def drive(
         psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, cx, cy, gains, vessel, inputs, i,
-        env,
+        tau1_max, tau3_max,
     ):  # fmt: skip
         if compensate:  # the autopilot steers through the water: ask for V_id − V_c
             vdx -= cx
@@ -312,7 +313,7 @@ def _make_drive(config: KernelConfig):
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
             psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i
         )
-        tau1, tau3, e_u, e_psi, saturated = limit(tau1, tau3, e_u, e_psi, env)
+        tau1, tau3, e_u, e_psi, saturated = limit(tau1, tau3, e_u, e_psi, tau1_max, tau3_max)
         du, dv, dr = kinetics(u, v, r, tau1, tau3, vessel)
         return tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated
 
@@ -469,9 +470,6 @@ def lanes_supported(config: KernelConfig) -> bool:
     )
 
 
-_TAU1_MAX = ENV.index("tau1_max")
-assert _TAU1_MAX == 6 and ENV.index("tau3_max") == 7  # the lane kernel's `lim` tuple
-
 #: Scenarios per block of the lane kernel: a block's working set (≈ 2 kB per scenario
 #: with 3 hunters) stays in the L2 cache, and blocks are what threads share out.
 LANES = 64
@@ -536,11 +534,9 @@ def _build_lanes(config: KernelConfig):
                     vs[0, lane], vs[1, lane], vs[2, lane], vs[3, lane], vs[4, lane],
                     vs[5, lane],
                 )  # fmt: skip
-                # The actuator limits at their ENV offsets (the only entries drive reads).
-                lim = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, es[0, lane], es[1, lane])
                 tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated = drive(
                     psi, cs, sn, u, v, r, xs[6, i, lane], xs[7, i, lane], vdx, vdy, adx, ady,
-                    cx, cy, gains, hull, 0, i, lim,
+                    cx, cy, gains, hull, 0, i, es[0, lane], es[1, lane],
                 )  # fmt: skip
                 ks[0, i, lane] = vgx
                 ks[1, i, lane] = vgy
@@ -603,8 +599,8 @@ def _build_lanes(config: KernelConfig):
                 gs[c, lane] = gains[b, c]
             ws[0, lane] = law[b, 0]
             ws[1, lane] = law[b, 1]
-            es[0, lane] = eb[b, _TAU1_MAX]
-            es[1, lane] = eb[b, _TAU1_MAX + 1]
+            es[0, lane] = eb[b, LIMITS]
+            es[1, lane] = eb[b, LIMITS + 1]
         n_rec = rec_hunters.shape[0]
         half = 0.5 * dt
         sixth = dt / 6.0
