@@ -240,6 +240,15 @@ def _int_at_least(minimum: int):
 _positive_int, _nonnegative_int = _int_at_least(1), _int_at_least(0)
 
 
+def _scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """The scenario and the two changes to it that show, run, animate and report take."""
+    gains_help = f"gain preset: {' | '.join(GAIN_PRESETS)} (default: the scenario's)"
+    autopilot_help = "inner loop: the paper's PID or the model-based one (default: scenario's)"
+    p.add_argument("scenario", help="built-in name or TOML file")
+    p.add_argument("--gains", choices=sorted(GAIN_PRESETS), help=gains_help)
+    p.add_argument("--autopilot", choices=("pid", "model"), help=autopilot_help)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(
@@ -251,18 +260,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_list)
 
-    gains_help = f"gain preset: {' | '.join(GAIN_PRESETS)} (default: the scenario's)"
-    autopilot_help = "inner loop: the paper's PID or the model-based one (default: scenario's)"
     p = sub.add_parser("show", help="print a scenario as TOML (runs unchanged with `run`)")
-    p.add_argument("scenario", help="built-in name or TOML file")
-    p.add_argument("--gains", choices=sorted(GAIN_PRESETS), help=gains_help)
-    p.add_argument("--autopilot", choices=("pid", "model"), help=autopilot_help)
+    _scenario_arguments(p)
     p.set_defaults(func=_cmd_show)
 
     p = sub.add_parser("run", help="simulate one scenario; write metrics.json and figures")
-    p.add_argument("scenario", help="built-in name or TOML file")
-    p.add_argument("--gains", choices=sorted(GAIN_PRESETS), help=gains_help)
-    p.add_argument("--autopilot", choices=("pid", "model"), help=autopilot_help)
+    _scenario_arguments(p)
     p.add_argument("--out", default="results", help="output directory (default: results)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--netcdf", action="store_true", help="also write trajectory.nc")
@@ -319,9 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("animate", help="simulate a scenario and write a GIF or MP4 animation")
-    p.add_argument("scenario", help="built-in name or TOML file")
-    p.add_argument("--gains", choices=sorted(GAIN_PRESETS), help=gains_help)
-    p.add_argument("--autopilot", choices=("pid", "model"), help=autopilot_help)
+    _scenario_arguments(p)
     p.add_argument("--out", required=True, help="FILE.gif, or FILE.mp4 (needs ffmpeg; else a GIF)")
     p.add_argument("--fps", type=_positive_float, default=15.0, help="frames per second")
     p.add_argument(
@@ -332,9 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_animate)
 
     p = sub.add_parser("report", help="simulate a scenario and write a one-file HTML report")
-    p.add_argument("scenario", help="built-in name or TOML file")
-    p.add_argument("--gains", choices=sorted(GAIN_PRESETS), help=gains_help)
-    p.add_argument("--autopilot", choices=("pid", "model"), help=autopilot_help)
+    _scenario_arguments(p)
     p.add_argument("--out", required=True, help="FILE.html")
     p.add_argument("--animation", action="store_true", help="embed the GIF animation")
     p.add_argument("--fps", type=_positive_float, default=15.0, help="animation frames per second")
