@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
-from .simulation import LANES_MIN, BatchArrays, run_batch, scenario_arrays
+from .errors import ConfigError, check_integer
+from .simulation import BatchArrays, run_batch, scenario_arrays, use_lanes
 
 #: Where the plain-Python baseline lives in a source checkout.
 BASELINE_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "python_baseline.py"
@@ -46,8 +46,7 @@ def bench_arrays(batch: int, rng: np.random.Generator) -> BatchArrays:
     """B copies of ``paper-constant`` with randomised initial hunter poses (x, y, ψ)."""
     from .scenario import get_scenario
 
-    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
-        raise ConfigError(f"batch must be an integer >= 1, got {batch!r}")
+    check_integer("batch", batch, 1)
     sc = get_scenario("paper-constant")
     one = scenario_arrays(sc)
     tiled = {
@@ -91,14 +90,12 @@ def bench(
     """
     import numba
 
-    from .engine import KernelConfig
+    from .engine import KernelConfig, build_kernel
 
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        raise ConfigError(f"steps must be an integer >= 1, got {steps!r}")
+    check_integer("steps", steps, 1)
     max_threads = numba.config.NUMBA_NUM_THREADS
     threads = max_threads if threads is None else threads
-    if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads:
-        raise ConfigError(f"threads must be an integer >= 1, got {threads!r}")
+    check_integer("threads", threads, 1)
     if threads > max_threads:
         raise ConfigError(
             f"threads ({threads}) exceeds NUMBA_NUM_THREADS ({max_threads}) for this process"
@@ -107,8 +104,7 @@ def bench(
     config = KernelConfig()
     parallel = threads > 1
     n_hunters = arrays.hunters.shape[1]
-    if lanes is None:
-        lanes = batch >= LANES_MIN
+    lanes = use_lanes(build_kernel(config), batch, lanes)
     kw = {"dt": 0.01, "record_every": None, "parallel": parallel, "threads": threads}
     kw["lanes"] = lanes
     t0 = time.perf_counter()

@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from . import engine
-from .engine import KernelConfig, build_kernel
+from .engine import Kernel, KernelConfig, build_kernel
 from .errors import ConfigError, SimulationDiverged
 from .estimation import initial_estimate
 from .layout import INVADER_RECORD, INVADER_SIGNALS, SIGNALS, STATE, STATS, STATUS
@@ -160,6 +160,18 @@ def record_steps(n_steps: int, record_every: int) -> np.ndarray:
 LANES_MIN = 16
 
 
+def use_lanes(kernel: Kernel, batch: int, lanes: bool | None) -> bool:
+    """Whether a batch of ``batch`` scenarios runs on the lane kernel of ``kernel``.
+
+    ``lanes`` True or False asks for one kernel; None picks the lane kernel where the
+    configuration has one and ``batch`` ≥ :data:`LANES_MIN`.
+    """
+    has_lanes = kernel.run_lanes_serial is not None
+    if lanes and not has_lanes:
+        raise ConfigError(f"lanes: configuration {kernel.config.key!r} has no lane kernel")
+    return has_lanes and batch >= LANES_MIN if lanes is None else bool(lanes)
+
+
 class BatchStepper:
     """Advance B scenarios in pieces with the one compiled kernel (RL envs, interactive use).
 
@@ -220,11 +232,7 @@ class BatchStepper:
             rec_h, rec_p, rec_s, self.stats, self.status,
         )  # fmt: skip
         k = self.kernel
-        has_lanes = k.run_lanes_serial is not None
-        if lanes and not has_lanes:
-            raise ConfigError(f"lanes: configuration {k.config.key!r} has no lane kernel")
-        if lanes is None:
-            lanes = has_lanes and b >= LANES_MIN
+        lanes = use_lanes(k, b, lanes)
         if parallel:
             previous = numba.get_num_threads()
             numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
