@@ -117,3 +117,19 @@ def test_deriv_refuses_output_buffers_smaller_than_the_layout():
     short_iout = (*good[:3], np.empty(len(INVADER_SIGNALS) - 2), good[4])
     with pytest.raises(ValueError, match="output buffer"):
         deriv(0.0, *fixed, *short_iout)
+
+
+def test_modules_left_out_of_the_kernel_digest_hold_no_compiled_code():
+    """An edit to a HOST_ONLY module keeps the cached kernels; that is only safe if the
+    module compiles nothing (a new compiled part there would run stale from the cache)."""
+    from usvhunt import _jit
+
+    package = _jit._PACKAGE_DIR
+    assert set(_jit.HOST_ONLY) <= {p.name for p in package.glob("*.py")}
+    for name in _jit.HOST_ONLY:
+        text = (package / name).read_text(encoding="utf-8")
+        for marker in ("njit", "_jit", "@part", "numba.jit", "vectorize("):
+            assert marker not in text, f"{name} uses {marker!r} but is left out of the digest"
+    hashed = {p.name for p in _jit.kernel_sources()}
+    assert {"engine.py", "vessel.py", "hunting_law.py", "_jit.py", "layout.py"} <= hashed
+    assert not hashed & _jit.HOST_ONLY

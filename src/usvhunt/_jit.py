@@ -6,7 +6,8 @@ contents of its free variables; a numba dispatcher pickles with a random per-pro
 UUID, so a closure over other compiled functions would miss the cache in every new
 process (measured: a fresh compile every run). Giving each dispatcher a UUID derived
 from the package's source and the part's name makes those keys stable, and any edit
-to the package's source changes every key, so a stale kernel is never loaded.
+to a module that can change a kernel changes every key, so a stale kernel is never loaded
+(host-side modules such as the CLI or the plots are left out: :data:`HOST_ONLY`).
 
 Parts themselves are not cached on disk: numba only checks the timestamp of the file
 that defines a cached function, so a cached part could keep a stale copy of a callee
@@ -37,11 +38,32 @@ llvm.set_option("", "-runtime-memory-check-threshold=1024")
 llvm.set_option("", "-vectorize-memory-check-threshold=1024")
 
 
+#: Modules that hold no compiled code and no value a kernel captures: editing them must not
+#: invalidate the compiled kernels (``tests/test_engine.py`` checks that none of them uses
+#: numba). Every other module, including any new one, is part of :func:`source_digest`.
+HOST_ONLY = frozenset(
+    {
+        "__init__.py", "animation.py", "bench.py", "cli.py", "errors.py", "metrics.py",
+        "output.py", "plots.py", "report.py", "reproduce.py", "ring.py", "scenario.py",
+        "simulation.py", "sweep.py",
+    }
+)  # fmt: skip
+
+
+def kernel_sources() -> list[Path]:
+    """The package's ``.py`` files that can change a compiled kernel, in name order."""
+    return [
+        path
+        for path in sorted(_PACKAGE_DIR.rglob("*.py"))
+        if path.relative_to(_PACKAGE_DIR).as_posix() not in HOST_ONLY
+    ]
+
+
 @cache
 def source_digest() -> str:
-    """SHA-256 over every ``.py`` file of the package, in name order."""
+    """SHA-256 over :func:`kernel_sources` (names and contents)."""
     h = hashlib.sha256()
-    for path in sorted(_PACKAGE_DIR.rglob("*.py")):
+    for path in kernel_sources():
         h.update(path.relative_to(_PACKAGE_DIR).as_posix().encode())
         h.update(path.read_bytes())
     return h.hexdigest()
