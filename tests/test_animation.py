@@ -100,3 +100,94 @@ def test_cli_progress_bar(monkeypatch, capsys):
         bar(done, 4)
     err = capsys.readouterr().err
     assert err.endswith("frames [" + "#" * 30 + "] 4/4\n") and err.count("\r") == 4
+
+
+# -- the view follows the action; frames play at the requested rate -----------------------
+def vehicle_positions(res, idx):
+    """(F, N+1, 2) positions of the hunters and the invader at samples ``idx``."""
+    both = np.concatenate([res.hunters[..., :2], res.invader[:, None, :2]], axis=1)
+    return both[idx]
+
+
+def test_view_follows_the_vehicles():
+    from .test_plots import fake_result
+
+    res = fake_result(t_final=40.0)  # hunters close in from 15 m onto a 3 m ring, invader moving
+    idx, views = animation.frame_plan(res, fps=5, speed=2.0)
+    assert views.shape == (idx.size, 4) and idx.size == 101
+    pos = vehicle_positions(res, idx)
+    xmin, xmax, ymin, ymax = views.T
+    np.testing.assert_allclose(xmax - xmin, ymax - ymin)  # square
+    # Every vehicle, and the 3 m ring around the invader, is inside every frame's view.
+    assert np.all(pos[..., 0] >= xmin[:, None]) and np.all(pos[..., 0] <= xmax[:, None])
+    assert np.all(pos[..., 1] >= ymin[:, None]) and np.all(pos[..., 1] <= ymax[:, None])
+    inv = pos[:, -1]
+    assert np.all(inv[:, 0] - 3 >= xmin) and np.all(inv[:, 0] + 3 <= xmax)
+    assert np.all(inv[:, 1] - 3 >= ymin) and np.all(inv[:, 1] + 3 <= ymax)
+    # It zooms in as the ring closes (the whole run would need a ~48 m square) ...
+    width = xmax - xmin
+    assert width[0] > 2.5 * width[-1]
+    # At the end the 6 m ring spans 2/3 of the frame (the evasive GIF used 1/6 of it).
+    assert 6.0 / width[-1] > 0.6
+    assert np.ptp(pos[-1], axis=0).max() / width[-1] > 0.5
+    # ... pans with the invader, and does both smoothly (no jumps between frames).
+    centre = np.column_stack([xmin + xmax, ymin + ymax]) / 2
+    assert np.hypot(*(centre[-1] - centre[0])) > 15.0
+    # Measured: at most 2.5 % of the width per frame for the centre, 5.3 % for the width.
+    assert (np.hypot(*np.diff(centre, axis=0).T) / width[1:]).max() < 0.05
+    assert (np.abs(np.diff(width)) / width[1:]).max() < 0.08
+    _, fixed = animation.frame_plan(res, fps=5, speed=2.0, view="fixed")
+    assert np.all(fixed == fixed[0]) and fixed[0, 1] - fixed[0, 0] > 40.0
+
+
+def colour_spread(frame, rgb):
+    """Horizontal extent [px] of the pixels of colour ``rgb`` in ``frame``."""
+    cols = np.nonzero(np.all(np.abs(frame.astype(int) - rgb) < 40, axis=-1).any(axis=0))[0]
+    return np.ptp(cols) if cols.size else 0
+
+
+def test_late_frame_is_filled_by_the_ring():
+    from .test_plots import fake_result
+
+    res = fake_result(t_final=40.0)
+    follow = list(animation.render_frames(res, fps=1, speed=20.0, size=240))[-1]
+    fixed = list(animation.render_frames(res, fps=1, speed=20.0, size=240, view="fixed"))[-1]
+    blue = (31, 119, 180)  # hunter 0, whose hull and trail are drawn in blue
+    assert colour_spread(follow, blue) > 2 * colour_spread(fixed, blue)
+
+
+def gif_frame_durations(path):
+    with Image.open(path) as gif:
+        out = []
+        for k in range(gif.n_frames):
+            gif.seek(k)
+            out.append(gif.info["duration"])
+    return out
+
+
+@pytest.mark.parametrize("fps", [15.0, 2.0, 12.5])
+def test_gif_plays_at_the_requested_fps(tmp_path, fps):
+    from .test_plots import fake_result
+
+    res = fake_result(t_final=16.0, samples=161)
+    out = animation.animate(res, tmp_path / "a.gif", fps=fps, speed=16.0 * fps / 15, size=96)
+    durations = gif_frame_durations(out)
+    assert len(durations) == 16  # every frame differs (the clock), none merged
+    assert all(d % 10 == 0 and d > 0 for d in durations)  # GIF delays are centiseconds
+    # Whole centiseconds: 15 fps alternates 70 / 60 ms (mean 66.7); cumulative time tracks
+    # k·1000/fps to within 5 ms at every frame.
+    ends = np.cumsum(durations)
+    assert np.abs(ends - np.arange(1, 17) * 1000 / fps).max() <= 5.0
+    assert set(durations) == {15.0: {60, 70}, 2.0: {500}, 12.5: {80}}[fps]
+
+
+def test_gif_durations_and_the_fastest_gif():
+    d = animation.gif_durations(3000, 15.0)
+    assert np.abs(np.cumsum(d) - np.arange(1, 3001) * 1000 / 15).max() <= 5.0
+    assert animation.gif_durations(4, 50.0) == [20, 20, 20, 20]
+    from .test_plots import fake_result
+
+    with pytest.raises(ConfigError, match=r"fps.*at most 50"):
+        animation.animate(fake_result(), "/nonexistent/x.gif", fps=60)
+    with pytest.raises(ConfigError, match="view"):
+        animation.frame_plan(fake_result(), view="zoom")

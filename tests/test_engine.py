@@ -125,11 +125,13 @@ def test_modules_left_out_of_the_kernel_digest_hold_no_compiled_code():
     from usvhunt import _jit
 
     package = _jit._PACKAGE_DIR
-    assert set(_jit.HOST_ONLY) <= {p.name for p in package.glob("*.py")}
+    modules = {p.relative_to(package).as_posix() for p in package.rglob("*.py")}
+    assert set(_jit.HOST_ONLY) <= modules
     for name in _jit.HOST_ONLY:
         text = (package / name).read_text(encoding="utf-8")
         for marker in ("njit", "_jit", "@part", "numba.jit", "vectorize("):
             assert marker not in text, f"{name} uses {marker!r} but is left out of the digest"
-    hashed = {p.name for p in _jit.kernel_sources()}
+    hashed = {p.relative_to(package).as_posix() for p in _jit.kernel_sources()}
     assert {"engine.py", "vessel.py", "hunting_law.py", "_jit.py", "layout.py"} <= hashed
     assert not hashed & _jit.HOST_ONLY
+    assert hashed | _jit.HOST_ONLY == modules

@@ -115,7 +115,13 @@ def test_to_xarray_netcdf_and_csv(tmp_path, paper_constant):
     res.to_csv(tmp_path / "run.csv")
     frame = pd.read_csv(tmp_path / "run.csv")
     assert len(frame) == res.time.size * 3
-    assert {"time", "vehicle", "x", "tau1"} <= set(frame.columns)
+    # Every header names its unit; the values are those of the result.
+    want = {"time [s]", "vehicle", "x [m]", "psi [rad]", "u [m/s]", "r [rad/s]", "tau1 [N]",
+            "tau3 [N m]", "z_psi [rad s]", "invader_x [m]", "invader_vx [m/s]"}  # fmt: skip
+    assert want <= set(frame.columns)
+    assert all(c == "vehicle" or c.endswith("]") for c in frame.columns), list(frame.columns)
+    assert np.array_equal(frame["x [m]"].to_numpy().reshape(-1, 3), res.state("x"))
+    assert np.array_equal(frame["time [s]"].to_numpy()[::3], res.time)
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 

@@ -253,26 +253,36 @@ def test_grids_choices_hunter_counts_and_per_hunter_draws(tmp_path):
 
 def test_diverged_and_invalid_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
     data = {
-        "runs": 1,
+        "runs": 6,
         "seed": 0,
         "initial": {"kind": "none"},
         "overrides": SHORT,
-        # dt = 0.05 s puts the fast yaw pole outside RK4's stability region (ERRATA 10).
+        # dt = 0.05 s puts the fast yaw pole outside RK4's stability region (docs/derivation.md).
         "parameters": {
             "dt": {"dist": "grid", "values": [0.01, 0.05]},
-            "gains.k": {"dist": "grid", "values": [0.1, -1.0]},
+            "gains.k": {"dist": "normal", "mean": 0.1, "std": 0.2},  # k <= 0 is invalid
         },
     }
     result = run(tmp_path, "a", data)
     frame = result.table
-    assert frame["status"].tolist() == ["ok", "invalid", "failed", "invalid"]
-    assert "diverged" in frame["failure"][2] and "t = " in frame["failure"][2]
-    assert "k" in frame["failure"][1] and "-1.0" in frame["failure"][1]
-    assert frame["settled"].tolist() == [False] * 4
-    assert np.isnan(frame["max_final_distance_error_m"][2])
+    k, dt = frame["param.gains.k"], frame["param.dt"]
+    expected = ["invalid" if ki <= 0 else ("failed" if d == 0.05 else "ok") for ki, d in zip(k, dt)]
+    assert frame["status"].tolist() == expected
+    assert set(expected) == {"ok", "failed", "invalid"}  # this seed draws all three
+    failed = frame[frame["status"] == "failed"]
+    assert failed["failure"].str.contains("diverged").all()
+    assert failed["failure"].str.contains("t = ").all()
+    invalid = frame[frame["status"] == "invalid"]
+    for text, ki in zip(invalid["failure"], invalid["param.gains.k"]):
+        assert "k must be > 0" in text and repr(ki) in text
+    assert not frame["settled"][frame["status"] != "ok"].any()
+    assert failed["max_final_distance_error_m"].isna().all()
     s = result.summary
-    assert (s["runs"], s["ok"], s["failed"], s["invalid"]) == (4, 1, 1, 2)
-    assert [f["run"] for f in s["failures"]] == [1, 2, 3]
+    counts = frame["status"].value_counts()
+    assert (s["runs"], s["ok"], s["failed"], s["invalid"]) == (
+        12, counts["ok"], counts["failed"], counts["invalid"]
+    )
+    assert [f["run"] for f in s["failures"]] == frame.index[frame["status"] != "ok"].tolist()
 
 
 def test_summary_and_figures(tmp_path):

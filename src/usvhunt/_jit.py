@@ -38,14 +38,19 @@ llvm.set_option("", "-runtime-memory-check-threshold=1024")
 llvm.set_option("", "-vectorize-memory-check-threshold=1024")
 
 
-#: Modules that hold no compiled code and no value a kernel captures: editing them must not
-#: invalidate the compiled kernels (``tests/test_engine.py`` checks that none of them uses
-#: numba). Every other module, including any new one, is part of :func:`source_digest`.
+#: Modules (paths relative to the package) that hold no compiled code and no value a
+#: kernel captures: editing them must not invalidate the compiled kernels
+#: (``tests/test_engine.py`` checks that none of them uses numba). Every other module,
+#: including any new one, is part of :func:`source_digest`. (``errors.py`` is host-only
+#: although the kernels raise its ConfigError: a compiled raise refers to the class by
+#: name, not by its source.)
 HOST_ONLY = frozenset(
     {
-        "__init__.py", "animation.py", "bench.py", "cli.py", "errors.py", "metrics.py",
-        "output.py", "plots.py", "report.py", "reproduce.py", "ring.py", "scenario.py",
-        "simulation.py", "sweep.py",
+        "__init__.py", "__main__.py", "animation.py", "bench.py", "cli.py", "errors.py",
+        "metrics.py", "output.py", "plots.py", "report.py", "reproduce.py", "ring.py",
+        "scenario.py", "simulation.py", "sweep.py",
+        "envs/__init__.py", "envs/_render.py", "envs/baseline.py", "envs/core.py",
+        "envs/gym_env.py", "envs/parallel.py",
     }
 )  # fmt: skip
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pydantic import ConfigDict
 
 from ._jit import part
-from .errors import check_positive
+from .errors import check_positive, set_checked
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -29,7 +29,7 @@ class Limits:
     def __post_init__(self) -> None:
         for name in ("tau1", "tau3"):
             if getattr(self, name) is not None:
-                check_positive(name, getattr(self, name))
+                set_checked(self, name, check_positive(name, getattr(self, name)))
 
     @property
     def active(self) -> bool:

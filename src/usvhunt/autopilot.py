@@ -20,19 +20,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from pydantic import ConfigDict
 
 from ._jit import part
-from .errors import ConfigError, check_nonnegative, check_positive
+from .errors import (
+    ConfigError,
+    check_choice,
+    check_instance,
+    check_nonnegative,
+    check_positive,
+    set_checked,
+)
 from .geometry import wrap_angle
 from .trig import atan2
 from .vessel import VesselParams
 
 SurgeReference = Literal["u_id", "speed"]
 Derivative = Literal["measurement", "error"]
+AutopilotKind = Literal["pid", "model"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,7 +55,7 @@ class PIDGains:
 
     def __post_init__(self) -> None:
         for name in ("kp", "ki", "kd"):
-            check_nonnegative(name, getattr(self, name))
+            set_checked(self, name, check_nonnegative(name, getattr(self, name)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -66,7 +74,7 @@ class ModelGains:
 
     def __post_init__(self) -> None:
         for name in ("k_u", "omega", "zeta"):
-            check_positive(name, getattr(self, name))
+            set_checked(self, name, check_positive(name, getattr(self, name)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -84,7 +92,10 @@ class Gains:
     model: ModelGains = field(default_factory=ModelGains)
 
     def __post_init__(self) -> None:
-        check_positive("k", self.k)
+        set_checked(self, "k", check_positive("k", self.k))
+        check_instance("surge", self.surge, PIDGains)
+        check_instance("heading", self.heading, PIDGains)
+        check_instance("model", self.model, ModelGains)
 
     def as_array(self) -> np.ndarray:
         """The gains row (layout.GAINS): surge PID, heading PID, model autopilot."""
@@ -108,9 +119,14 @@ class AutopilotOptions:
 
     __pydantic_config__ = ConfigDict(extra="forbid")
 
-    kind: Literal["pid", "model"] = "pid"
+    kind: AutopilotKind = "pid"
     surge_reference: SurgeReference = "u_id"
     derivative: Derivative = "measurement"
+
+    def __post_init__(self) -> None:
+        check_choice("kind", self.kind, get_args(AutopilotKind))
+        check_choice("surge_reference", self.surge_reference, get_args(SurgeReference))
+        check_choice("derivative", self.derivative, get_args(Derivative))
 
 
 def heading_gains_by_pole_placement(
@@ -168,7 +184,7 @@ def gains_preset(name: str) -> Gains:
     """The named gain preset (``"paper"`` or ``"tuned"``)."""
     try:
         return GAIN_PRESETS[name]
-    except KeyError:
+    except (KeyError, TypeError):
         raise ConfigError(
             f"gains: unknown preset {name!r}; choose one of {sorted(GAIN_PRESETS)}"
         ) from None

@@ -63,6 +63,29 @@ def bench_arrays(batch: int, rng: np.random.Generator) -> BatchArrays:
     return BatchArrays(**tiled)
 
 
+def check_bench_size(batch: int, steps: int) -> None:
+    """Refuse, before anything is allocated, a bench that cannot fit in memory or time.
+
+    The B scenarios' inputs are held twice (the arrays and the kernel's working copy);
+    more than half the available memory is refused with the GiB needed, and the run time
+    is checked as for any run (:func:`usvhunt.simulation.check_run_size`).
+    """
+    from .scenario import get_scenario
+    from .simulation import available_memory, check_run_size
+
+    check_integer("batch", batch, 1)
+    check_integer("steps", steps, 1)
+    one = scenario_arrays(get_scenario("paper-constant"))
+    need = 2 * batch * sum(getattr(one, k).nbytes for k in BatchArrays.__dataclass_fields__)
+    available = available_memory()
+    if need > 0.5 * available:
+        raise ConfigError(
+            f"batch ({batch}): the bench's inputs need {need / 2**30:.3g} GiB, more than half "
+            f"the {available / 2**30:.3g} GiB of memory available; use a smaller --batch"
+        )
+    check_run_size(batch=batch, hunters=one.hunters.shape[1], n_steps=steps, record_every=None)
+
+
 def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
 
@@ -100,6 +123,7 @@ def bench(
         raise ConfigError(
             f"threads ({threads}) exceeds NUMBA_NUM_THREADS ({max_threads}) for this process"
         )
+    check_bench_size(batch, steps)
     arrays = bench_arrays(batch, np.random.default_rng(seed))
     config = KernelConfig()
     parallel = threads > 1

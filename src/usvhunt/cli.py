@@ -1,21 +1,78 @@
-"""The ``usvhunt`` command line: list, show, run, reproduce, sweep and bench.
+"""The ``usvhunt`` command line: list, show, run, reproduce, sweep, bench, animate, report.
 
-Errors in user input print one clear message (naming the field or file) and exit with
-status 2; a run that diverges exits with status 3 after saying when and which vehicle.
+Every mistake in the input (a misspelt option, a bad value, an ``--out`` that cannot be
+written) prints one line ``usvhunt: error: ...`` naming the option or field and exits with
+status 2, checked before anything runs; a run that diverges exits with status 3 after
+saying when and which vehicle; Ctrl-C exits with status 130 and one line. Outputs are
+written whole or not at all: an output directory is built beside its final name and
+renamed into place at the end.
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
+import os
+import re
+import shlex
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from . import __version__
 from .autopilot import GAIN_PRESETS
 from .errors import ConfigError, SimulationDiverged, UsvhuntError
 from .scenario import BUILTINS, get_scenario, scenario_to_toml
 
-EXIT_USAGE, EXIT_DIVERGED, EXIT_INTERRUPTED = 2, 3, 130
+EXIT_USAGE, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 2, 3, 130, 141
+
+#: What the compile notice announces [s]: measured with an empty NUMBA_CACHE_DIR on the
+#: 2-core development machine (paper-constant 6-20 s, each further configuration 3-20 s,
+#: depending on load; bench compiles four kernels of one configuration, 20-76 s).
+COMPILE_ESTIMATE = {"bench": "~20-80 s", "default": "~10-20 s per kernel configuration"}
+
+
+class _CompileNotice:
+    """Say once per process, on stderr, that numba is compiling (not loading from cache).
+
+    numba fires its ``numba:compile`` event only when a function is compiled, never when
+    a kernel is loaded from the disk cache, so a warm run stays silent and the compiled
+    core never prints anything itself.
+    """
+
+    shown = False
+
+    def __init__(self, command: str) -> None:
+        self.command = command
+        self.started: float | None = None
+
+    def on_start(self) -> None:
+        if self.started is None:
+            self.started = time.perf_counter()
+        if not _CompileNotice.shown:
+            _CompileNotice.shown = True
+            estimate = COMPILE_ESTIMATE.get(self.command, COMPILE_ESTIMATE["default"])
+            print(
+                f"usvhunt: compiling kernels (first run, {estimate}; cached afterwards)...",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def listener(self):
+        """A numba event listener calling :meth:`on_start`."""
+        from numba.core import event
+
+        notice = self
+
+        class Listener(event.Listener):
+            def on_start(self, ev) -> None:
+                notice.on_start()
+
+            def on_end(self, ev) -> None:
+                pass
+
+        return Listener()
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -40,37 +97,85 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _default_out(args: argparse.Namespace) -> str:
+    """``--out``, or ``results/<scenario>`` (a file's stem for a TOML file)."""
+    if args.out is not None:
+        return args.out
+    name = Path(args.scenario).stem if args.scenario.endswith(".toml") else args.scenario
+    return str(Path("results") / name)
+
+
+def _tuned_hint(args: argparse.Namespace, sc, metrics: dict, out: str) -> str | None:
+    """When the paper's printed gains do not settle, the same run with ``tuned`` gains.
+
+    A real second simulation (only the gains change, so the compiled kernel is reused);
+    returns the lines to print, naming both results and the command that gives the second.
+    """
+    from .simulation import simulate
+
+    if metrics["settling_time_s"] is not None or sc.gains_label != "paper":
+        return None
+    command = ["usvhunt", "run", args.scenario, "--gains", "tuned"]
+    if args.autopilot:
+        command += ["--autopilot", args.autopilot]
+    command += ["--out", f"{out}-tuned"]
+    try:
+        tuned = simulate(sc.with_gains("tuned")).metrics()
+    except SimulationDiverged as exc:
+        found = f"with --gains tuned the run diverges too ({exc})"
+    else:
+        settle = tuned["settling_time_s"]
+        found = (
+            f"with --gains tuned the same scenario settles at {settle:.2f} s"
+            if settle is not None
+            else "with --gains tuned it does not settle either "
+            f"(criterion held for the last {tuned['final_hold_s']:.2f} s)"
+        )
+    return (
+        f"note: the paper's printed gains do not settle in {sc.t_final:g} s (the heading loop "
+        f"is over-damped, docs/gains.md);\n      {found}:\n      {shlex.join(command)}"
+    )
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .metrics import summary_text
-    from .output import write_json
+    from .output import atomic_dir, check_output_dir, write_json
     from .simulation import simulate
 
     sc = _chosen(args)
+    out = check_output_dir(_default_out(args), force=args.force, marker="metrics.json")
     result = simulate(sc)
     metrics = result.metrics()
-    out = Path(args.out)
-    write_json(out / "metrics.json", metrics)
-    written = [out / "metrics.json"]
-    if not args.no_figures:
-        from .plots import save_figures
+    hint = _tuned_hint(args, sc, metrics, str(out))
+    with atomic_dir(out) as tmp:
+        write_json(tmp / "metrics.json", metrics)
+        written = [tmp / "metrics.json"]
+        if not args.no_figures:
+            from .plots import save_figures
 
-        written += save_figures(result, out)
-    if args.netcdf:
-        result.to_netcdf(out / "trajectory.nc")
-        written.append(out / "trajectory.nc")
-    if args.csv:
-        result.to_csv(out / "trajectory.csv")
-        written.append(out / "trajectory.csv")
+            written += save_figures(result, tmp)
+        if args.netcdf:
+            result.to_netcdf(tmp / "trajectory.nc")
+            written.append(tmp / "trajectory.nc")
+        if args.csv:
+            result.to_csv(tmp / "trajectory.csv")
+            written.append(tmp / "trajectory.csv")
+        names = [str(p.relative_to(tmp)) for p in written]
     print(summary_text(metrics))
-    print(f"wrote {', '.join(str(p) for p in written)}")
+    if hint:
+        print(hint)
+    print(f"wrote {out}: {', '.join(names)}")
     return 0
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .output import atomic_dir, check_output_dir
     from .reproduce import reproduce
 
-    reproduce(args.out, figures=not args.no_figures)
-    print(Path(args.out) / "comparison.md")
+    out = check_output_dir(args.out, force=args.force, marker="comparison.md")
+    with atomic_dir(out) as tmp:
+        reproduce(tmp, figures=not args.no_figures)
+    print(f"wrote {out / 'comparison.md'} and the runs beside it")
     return 0
 
 
@@ -121,16 +226,25 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                 spec, base = sweep.spec_for_scenario(
                     args.target, runs=args.runs or 100, seed=args.seed or 0
                 )
+            if args.gains is not None or args.autopilot is not None:
+                spec = sweep.with_choices(spec, gains=args.gains, autopilot=args.autopilot)
             progress = progress_bar(spec.total_runs)
             result = sweep.run_sweep(
                 spec, base, out, chunk_size=args.chunk_size, progress=progress, **options
             )
     except KeyboardInterrupt:
-        print(
-            f"usvhunt: sweep interrupted; finished chunks are kept, resume with "
-            f"`usvhunt sweep --resume {out}`",
-            file=sys.stderr,
-        )
+        if bar is not None:
+            bar.close()
+            bar = None
+        if (out / sweep.MANIFEST).is_file():
+            kept = len(list((out / "chunks").glob("chunk-*.parquet")))
+            message = (
+                f"sweep interrupted; {kept} finished chunk{'s' * (kept != 1)} kept, resume "
+                f"with `usvhunt sweep --resume {out}`"
+            )
+        else:
+            message = "sweep interrupted before it started; nothing written"
+        print(f"usvhunt: {message}", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
         if bar is not None:
@@ -141,7 +255,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         f"{s['runs']} runs ({result.computed} chunks computed, {result.skipped} resumed): "
         f"{s['settled']} settled ({rate}), {s['failed']} failed, {s['invalid']} invalid"
     )
-    print(f"wrote {out / 'runs.parquet'}, {out / 'summary.json'}")
+    chunks = len(list((out / "chunks").glob("chunk-*.parquet")))
+    files = ", ".join(str(p) for p in result.files)
+    print(f"wrote {files} and {chunks} chunk{'s' * (chunks != 1)} in {out / 'chunks'}")
     return 0
 
 
@@ -173,13 +289,15 @@ def _progress_bar(label: str):
 
 
 def _out_file(args: argparse.Namespace, suffixes: tuple[str, ...], what: str) -> Path:
-    """``--out`` as a path, refused unless it ends in one of ``suffixes``."""
+    """``--out`` as a path, refused unless it ends in one of ``suffixes`` and can be written."""
+    from .output import check_output_file
+
     out = Path(args.out)
     if out.suffix.lower() not in suffixes:
         raise ConfigError(
             f"--out: {what} file must end in {' or '.join(suffixes)}, got {args.out!r}"
         )
-    return out
+    return check_output_file(out)
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
@@ -240,6 +358,41 @@ def _int_at_least(minimum: int):
 _positive_int, _nonnegative_int = _int_at_least(1), _int_at_least(0)
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Help text with "(default: ...)" on every option that has a default value.
+
+    Left as written: help that already says what the default is, flags (off unless
+    given) and options without a default value.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS):
+            return text
+        if not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line: ``usvhunt: error: ...``, exit 2."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        match = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if match:
+            choices = re.findall(r"'([^']*)'", match.group(2))
+            close = difflib.get_close_matches(match.group(1), choices, n=1)
+            if close:
+                message += f"; did you mean {close[0]!r}?"
+        where = self.prog.removeprefix("usvhunt").strip()
+        prefix = f"{where}: " if where else ""
+        self.exit(EXIT_USAGE, f"usvhunt: error: {prefix}{message} (see `{self.prog} --help`)\n")
+
+
 def _scenario_arguments(p: argparse.ArgumentParser) -> None:
     """The scenario and the two changes to it that show, run, animate and report take."""
     gains_help = f"gain preset: {' | '.join(GAIN_PRESETS)} (default: the scenario's)"
@@ -251,11 +404,18 @@ def _scenario_arguments(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
-    parser = argparse.ArgumentParser(
+    force_help = (
+        "replace a non-empty --out directory an earlier run wrote; the old one is removed "
+        "only once the new output is complete"
+    )
+    parser = _Parser(
         prog="usvhunt",
         description="Cooperative hunting with underactuated surface vehicles.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser.add_argument("--version", action="version", version=f"usvhunt {__version__}")
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_Parser
+    )
 
     p = sub.add_parser("list", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_list)
@@ -266,14 +426,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="simulate one scenario; write metrics.json and figures")
     _scenario_arguments(p)
-    p.add_argument("--out", default="results", help="output directory (default: results)")
+    p.add_argument("--out", help="output directory, new or empty (default: results/SCENARIO)")
+    p.add_argument("--force", action="store_true", help=force_help)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--netcdf", action="store_true", help="also write trajectory.nc")
     p.add_argument("--csv", action="store_true", help="also write trajectory.csv")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("reproduce", help="run the paper's three cases with both presets")
-    p.add_argument("--out", default="results/reproduce", help="output directory")
+    p.add_argument("--out", default="results/reproduce", help="output directory, new or empty")
+    p.add_argument("--force", action="store_true", help=force_help)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=_cmd_reproduce)
 
@@ -287,9 +449,25 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SCENARIO_OR_SPEC",
         help="built-in name, scenario TOML, or sweep spec TOML (a file with a `base` key)",
     )
-    p.add_argument("--runs", type=_positive_int, help="number of runs (default 100)")
-    p.add_argument("--seed", type=_nonnegative_int, help="root seed (default 0)")
-    p.add_argument("--out", default="results/sweep", help="output directory")
+    p.add_argument(
+        "--runs", type=_positive_int, help="number of runs (default: 100, or the spec's)"
+    )
+    p.add_argument("--seed", type=_nonnegative_int, help="root seed (default: 0, or the spec's)")
+    p.add_argument(
+        "--gains",
+        choices=sorted(GAIN_PRESETS),
+        help="gain preset for every run: " + " | ".join(GAIN_PRESETS) + " (default: the base's)",
+    )
+    p.add_argument(
+        "--autopilot",
+        choices=("pid", "model"),
+        help="inner loop of every run: the paper's PID or the model-based one (default: base's)",
+    )
+    p.add_argument(
+        "--out",
+        default="results/sweep",
+        help="output directory, new or empty (default: %(default)s)",
+    )
     p.add_argument("--resume", metavar="DIR", help="finish the interrupted sweep in DIR")
     p.add_argument(
         "--workers",
@@ -344,17 +522,83 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str]) -> None:
+    """Exit through the subcommand's parser, suggesting the option meant if one is close."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[
+        command
+    ]
+    message = f"unrecognized arguments: {' '.join(extra)}"
+    flag = next((e.split("=")[0] for e in extra if e.startswith("-")), None)
+    if flag is not None:
+        options = [
+            o
+            for a in sub._actions
+            for o in a.option_strings
+            if o.startswith("--") and o != "--help"
+        ]
+        close = difflib.get_close_matches(flag, options, n=1)
+        if close:
+            message += f"; did you mean {close[0]}?"
+    sub.error(message)
+
+
+#: Commands that write their outputs whole at the end: nothing of a failed run remains.
+_WRITERS = ("run", "reproduce", "animate", "report")
+
+
+def _nothing_written(args: argparse.Namespace) -> str:
+    if args.command not in _WRITERS:
+        return ""
+    out = _default_out(args) if args.command == "run" else args.out
+    kept = f" ({out} is as it was)" if Path(out).exists() else ""
+    return f"; nothing written{kept}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``usvhunt`` script; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the ``usvhunt`` script; returns the exit status.
+
+    0 success, 2 a mistake in the input or an output that cannot be written (one line
+    ``usvhunt: error: ...``), 3 a run that diverged, 130 interrupted (Ctrl-C), 141 the
+    reader of stdout went away.
+    """
+    from numba.core import event
+
+    args = None
+    notice = None
     try:
-        return args.func(args)
+        parser = build_parser()
+        args, extra = parser.parse_known_args(argv)
+        if extra:
+            _unrecognized(parser, args.command, extra)
+        notice = _CompileNotice(args.command)
+        listener = notice.listener()
+        event.register("numba:compile", listener)
+        try:
+            return args.func(args)
+        finally:
+            event.unregister("numba:compile", listener)
     except SimulationDiverged as exc:
-        print(f"usvhunt: run stopped: {exc}", file=sys.stderr)
+        print(f"usvhunt: run stopped: {exc}{_nothing_written(args)}", file=sys.stderr)
         return EXIT_DIVERGED
     except (ConfigError, UsvhuntError) as exc:
         print(f"usvhunt: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        where = _nothing_written(args) if args is not None else ""
+        print(f"usvhunt: interrupted{where}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader (``| head``) has gone: say nothing more, and let the interpreter's
+        # final flush of stdout go to /dev/null instead of raising again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    except MemoryError:
+        print("usvhunt: error: out of memory; choose a smaller run", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:
+        name = f" {exc.filename}" if exc.filename else ""
+        print(f"usvhunt: error: cannot write{name}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pydantic import ConfigDict
 
 from ._jit import part
-from .errors import check_finite, check_nonnegative
+from .errors import MAX_ANGLE, MAX_SPEED, check_bool, check_finite, check_nonnegative, set_checked
 from .layout import CURRENT
 
 
@@ -46,9 +46,11 @@ class Current:
     compensate: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("vx", "vy", "ax", "ay", "phase"):
-            check_finite(name, getattr(self, name))
-        check_nonnegative("omega", self.omega)
+        for name in ("vx", "vy", "ax", "ay"):
+            set_checked(self, name, check_finite(name, getattr(self, name), MAX_SPEED, "m/s"))
+        set_checked(self, "phase", check_finite("phase", self.phase, MAX_ANGLE, "rad"))
+        set_checked(self, "omega", check_nonnegative("omega", self.omega))
+        set_checked(self, "compensate", check_bool("compensate", self.compensate))
 
     @property
     def active(self) -> bool:

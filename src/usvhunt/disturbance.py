@@ -16,15 +16,26 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from pydantic import ConfigDict
 
 from ._jit import part
-from .errors import ConfigError, check_integer, check_nonnegative, check_positive
+from .errors import (
+    ConfigError,
+    check_choice,
+    check_integer,
+    check_nonnegative,
+    check_positive,
+    set_checked,
+)
 
 CHANNELS = ("u", "v", "r", "psi")
+#: Most sine components per channel: the kernels sum all of them for every hunter at
+#: every RK4 stage, and :meth:`Disturbance.sample` stores N × 4 × M × 3 numbers.
+MAX_COMPONENTS = 1000
+Form = Literal["multisine", "constant"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -32,7 +43,8 @@ class Disturbance:
     """Amplitudes (bounds) per channel, the signal form, and its seed.
 
     ``u``, ``v`` [m/s²], ``r`` [rad/s²], ``psi`` [rad/s] are the bounds A_c; ``components``
-    is M, ``omega_min``/``omega_max`` [rad/s] the frequency band of the multisine.
+    is M (1 … :data:`MAX_COMPONENTS`), ``omega_min``/``omega_max`` [rad/s] the frequency
+    band of the multisine, ``seed`` an integer ≥ 0.
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid")
@@ -41,7 +53,7 @@ class Disturbance:
     v: float = 0.0
     r: float = 0.0
     psi: float = 0.0
-    form: Literal["multisine", "constant"] = "multisine"
+    form: Form = "multisine"
     components: int = 3
     omega_min: float = 0.05
     omega_max: float = 1.0
@@ -49,16 +61,18 @@ class Disturbance:
 
     def __post_init__(self) -> None:
         for name in CHANNELS:
-            check_nonnegative(name, getattr(self, name))
-        check_integer("components", self.components, 1)
-        check_positive("omega_min", self.omega_min)
-        check_positive("omega_max", self.omega_max)
+            set_checked(self, name, check_nonnegative(name, getattr(self, name)))
+        set_checked(self, "form", check_choice("form", self.form, get_args(Form)))
+        components = check_integer("components", self.components, 1, MAX_COMPONENTS)
+        set_checked(self, "components", components)
+        set_checked(self, "omega_min", check_positive("omega_min", self.omega_min))
+        set_checked(self, "omega_max", check_positive("omega_max", self.omega_max))
         if self.omega_max < self.omega_min:
             raise ConfigError(
-                f"omega_max ({self.omega_max!r}) must be >= omega_min ({self.omega_min!r})"
+                f"omega_max ({self.omega_max!r}) must be >= omega_min ({self.omega_min!r})",
+                field="omega_max",
             )
-        if self.seed < 0:
-            raise ConfigError(f"seed must be >= 0, got {self.seed!r}")
+        set_checked(self, "seed", check_integer("seed", self.seed, 0))
 
     @property
     def active(self) -> bool:
@@ -74,6 +88,7 @@ class Disturbance:
 
         ``rng`` defaults to ``numpy.random.default_rng(self.seed)``.
         """
+        n_hunters = check_integer("n_hunters", n_hunters, 1)
         rng = np.random.default_rng(self.seed) if rng is None else rng
         m = 1 if self.form == "constant" else self.components
         out = np.zeros((n_hunters, len(CHANNELS), m, 3))

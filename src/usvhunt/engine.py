@@ -51,7 +51,25 @@ array             shape               content
 ``status``        (B, 6)              :data:`STATUS` (int64)
 ================  ==================  ======================================================
 
-``stats`` and ``status`` accumulate across calls, so a run can be advanced in pieces.
+The batch kernels take ``(hunters, invader, vessel, slots, law, gains, invader_par,
+disturbance, inputs, env, estimate, noise, step0, n_steps, dt, rec0, record_every,
+rec_end, observe_first, tol, rec_hunters, rec_invader, rec_signals, stats, status)``
+and integrate steps ``step0`` … ``step0 + n_steps`` (int) of width ``dt`` [s]. Samples
+are recorded at the absolute steps ``rec0 + j·record_every`` and at ``rec_end``
+(R rows, one per sample of ``rec0`` … ``rec_end``), so a run split into calls records
+what one call records. ``observe_first`` = 0 says that the first step point was
+observed (metrics) by the previous call, so that each point counts once.
+
+``stats`` and ``status`` accumulate across calls, so a run can be advanced in pieces: a
+scenario whose ``status`` code is not OK is skipped (its run stopped where it failed),
+and the results are the same to the bit however a run is split
+(``tests/test_kernel_safety.py``). Every entry point checks the sizes of its arguments
+against this layout before it indexes them (:func:`_make_validators`).
+
+The divergence screen after every step (:func:`_check`) covers every hunter model and
+the invader: a non-finite state, a position beyond :data:`POSITION_BOUND` or a speed
+beyond :data:`DIVERGENCE_BOUND` stops the scenario with ``DIVERGED`` and the vehicle
+(−1: the invader); a hunter within :data:`MIN_RANGE` of the invader with ``ON_INVADER``.
 """
 
 from __future__ import annotations
@@ -69,7 +87,8 @@ from .actuators import no_limits, saturate
 from .autopilot import AutopilotOptions, make_autopilot, pid_track
 from .current import no_current, uniform_current
 from .disturbance import multisine_disturbance, no_disturbance
-from .estimation import estimated_invader, kalman_fix, no_fix, true_invader
+from .errors import ConfigError
+from .estimation import ESTIMATE, estimated_invader, kalman_fix, no_fix, true_invader
 from .geometry import range_bearing, wrap_angle
 from .hunting_law import desired_velocity, hunting_errors
 from .invader import evasive_rates, harmonic_rates, sampled_rates
@@ -79,6 +98,7 @@ from .layout import (
     INVADER_RECORD,
     INVADER_SIGNALS,
     LIMITS,
+    SENSE,
     SIGNALS,
     STATE,
     STATS,
@@ -96,12 +116,27 @@ __all__ = [
 
 #: Status codes.
 OK, DIVERGED, ON_INVADER = 0, 1, 2
-#: A hunter whose speed or yaw rate exceeds this (m/s, rad/s) is reported as diverged.
+#: Speed bound of the divergence screen: a vehicle (a hunter of either model, or the
+#: invader) whose ground velocity |ẋ| or |ẏ| [m/s], body velocity |u|, |v| [m/s] or yaw
+#: rate |r| [rad/s] exceeds this is reported as diverged. No surface vessel comes near it.
 DIVERGENCE_BOUND = 1.0e3
+#: Position bound of the divergence screen [m]: a vehicle with |x| or |y| beyond it (a
+#: million kilometres, 25 times the Earth's circumference) is reported as diverged. At
+#: this magnitude a float64 position still resolves 10⁻⁶ m.
+POSITION_BOUND = 1.0e9
+#: The largest absolute step index a kernel accepts (step0 + n_steps), far beyond any run
+#: that :func:`usvhunt.simulation.check_run_size` lets through; keeps the int64 step
+#: arithmetic of the kernels from overflowing.
+MAX_STEP = 2**62
 #: A hunter closer than this (m) to the invader makes the bearing undefined (ERRATA 3).
 MIN_RANGE = 1.0e-9
 N_STATE, N_SIGNALS, N_INPUTS, N_ENV = len(STATE), len(SIGNALS), 2, len(ENV)
 N_INVADER_SIGNALS = len(INVADER_SIGNALS)
+N_INVADER_RECORD, N_GAINS, N_ESTIMATE, N_STATS, N_STATUS = (
+    len(INVADER_RECORD), len(GAINS), len(ESTIMATE), len(STATS), len(STATUS),
+)  # fmt: skip
+#: Vessel parameters per row (m11, m22, m33, d11, d22, d33) and ``tol`` entries.
+N_VESSEL, N_TOL = 6, len(TOL)
 #: Heading alignment rate of kinematic (ideal-tracking) hunters, 1/s.
 KINEMATIC_TURN_RATE = 10.0
 
@@ -165,6 +200,10 @@ class Kernel(NamedTuple):
 
 
 _INVADERS = {"harmonic": harmonic_rates, "sampled": sampled_rates, "evasive": evasive_rates}
+#: The shortest parameter row each invader part reads (:meth:`Invader.params`): the
+#: harmonic and evasive rows have 9 entries; a sampled row is [heading, h] followed by at
+#: least two velocity samples (its index is clamped into the table).
+MIN_INVADER_PARAMS = {"harmonic": 9, "sampled": 6, "evasive": 9}
 _DISTURBANCES = {"none": no_disturbance, "multisine": multisine_disturbance}
 _CURRENTS = {"none": no_current, "drift": uniform_current, "compensated": uniform_current}
 _LIMITS = {"none": no_limits, "saturate": saturate}
@@ -320,6 +359,116 @@ def _make_drive(config: KernelConfig):
     return _jit.part(drive, key=config.key, inline=True)
 
 
+def _make_validators(config: KernelConfig):
+    """The argument checks of the kernel entry points of ``config``: ``(run, deriv)``.
+
+    The parts index their arrays without bounds checks (a checked index costs a branch in
+    the hot loop, and numba's setitem checks are off). These two functions, called once per
+    entry-point call before any loop, check every size an index can reach, so that no
+    argument passed from Python can make a kernel read or write out of bounds: they raise
+    :class:`~usvhunt.errors.ConfigError` naming the argument. Values (finiteness, ranges)
+    are the business of :mod:`usvhunt.simulation`, which checks them before calling.
+    """
+    n_par = MIN_INVADER_PARAMS[config.invader_model]
+    kalman = config.sensing == "kalman"
+
+    def run(
+        hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
+        step0, n_steps, dt, rec0, record_every, rec_end, observe_first, tol,
+        rec_hunters, rec_invader, rec_signals, stats, status,
+    ):  # fmt: skip
+        b, n = hunters.shape[0], hunters.shape[1]
+        if hunters.shape[2] != N_STATE:
+            raise ConfigError("kernel: hunters must have shape (B, N, 8)")
+        if invader.shape[0] != b or invader.shape[1] != N_STATE:
+            raise ConfigError("kernel: invader must have shape (B, 8)")
+        if vessel.shape[0] != b or vessel.shape[1] != N_VESSEL:
+            raise ConfigError("kernel: vessel must have shape (B, 6)")
+        if slots.shape[0] != b or slots.shape[1] != n or slots.shape[2] != 2:
+            raise ConfigError("kernel: slots must have shape (B, N, 2)")
+        if law.shape[0] != b or law.shape[1] != 2:
+            raise ConfigError("kernel: law must have shape (B, 2)")
+        if gains.shape[0] != b or gains.shape[1] != N_GAINS:
+            raise ConfigError("kernel: gains must have shape (B, 9)")
+        if ipar.shape[0] != b or ipar.shape[1] < n_par:
+            raise ConfigError("kernel: invader_par is shorter than the invader model's row")
+        if dist.shape[0] != b or dist.shape[1] != n or dist.shape[2] != 4 or dist.shape[4] != 3:
+            raise ConfigError("kernel: disturbance must have shape (B, N, 4, M, 3)")
+        if inputs.shape[0] != b or inputs.shape[1] != n or inputs.shape[2] != N_INPUTS:
+            raise ConfigError("kernel: inputs must have shape (B, N, 2)")
+        if env.shape[0] != b or env.shape[1] != N_ENV:
+            raise ConfigError("kernel: env must have shape (B, 13)")
+        if estimate.shape[0] != b or estimate.shape[1] != N_ESTIMATE:
+            raise ConfigError("kernel: estimate must have shape (B, 11)")
+        if noise.shape[0] != b or noise.shape[2] != 2:
+            raise ConfigError("kernel: noise must have shape (B, K, 2)")
+        if tol.shape[0] != N_TOL:
+            raise ConfigError("kernel: tol must have shape (3,)")
+        if stats.shape[0] != b or stats.shape[1] != N_STATS:
+            raise ConfigError("kernel: stats must have shape (B, 5)")
+        if status.shape[0] != b or status.shape[1] != N_STATUS:
+            raise ConfigError("kernel: status must have shape (B, 6)")
+        if step0 < 0 or n_steps < 0 or n_steps > MAX_STEP - step0:
+            raise ConfigError("kernel: step0 and n_steps must be >= 0, step0 + n_steps <= 2**62")
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ConfigError("kernel: dt must be finite and > 0")
+        if record_every < 1:
+            raise ConfigError("kernel: record_every must be >= 1")
+        if rec0 > step0 or rec_end < step0 + n_steps or rec_end > MAX_STEP:
+            raise ConfigError("kernel: the record span must hold the steps of the call")
+        n_rec = rec_hunters.shape[0]
+        span = rec_end - rec0
+        rows = span // record_every + 1 + (1 if span % record_every != 0 else 0)
+        if n_rec != 0 and n_rec != rows:
+            raise ConfigError("kernel: rec_hunters must have one row per recorded step or none")
+        if rec_invader.shape[0] != n_rec or rec_signals.shape[0] != n_rec:
+            raise ConfigError("kernel: the record arrays must have the same number of rows")
+        if n_rec > 0 and (
+            rec_hunters.shape[1] != b or rec_hunters.shape[2] != n
+            or rec_hunters.shape[3] != N_STATE
+        ):  # fmt: skip
+            raise ConfigError("kernel: rec_hunters must have shape (R, B, N, 8)")
+        if n_rec > 0 and (rec_invader.shape[1] != b or rec_invader.shape[2] != N_INVADER_RECORD):
+            raise ConfigError("kernel: rec_invader must have shape (R, B, 5)")
+        if n_rec > 0 and (
+            rec_signals.shape[1] != b or rec_signals.shape[2] != n
+            or rec_signals.shape[3] != N_SIGNALS
+        ):  # fmt: skip
+            raise ConfigError("kernel: rec_signals must have shape (R, B, N, 7)")
+        if kalman:
+            last = step0 + n_steps
+            for k in range(b):
+                every = env[k, SENSE]
+                if not (every >= 1.0 and every <= MAX_STEP):
+                    raise ConfigError("kernel: env sense_every must be in [1, 2**62]")
+                if noise.shape[1] <= last // int(every):
+                    raise ConfigError("kernel: noise has fewer fixes than the steps need")
+
+    def deriv(
+        t, hs, p, vessel, slots, law, gains, ipar, dist, inputs, env, est, dhs, dp, sig, iout, vg
+    ):
+        n = hs.shape[0]
+        if hs.shape[1] != N_STATE or p.shape[0] != N_STATE:
+            raise ConfigError("deriv: hs must have shape (N, 8) and p shape (8,)")
+        if (
+            vessel.shape[0] != N_VESSEL or slots.shape[0] != n or slots.shape[1] != 2
+            or law.shape[0] != 2 or gains.shape[0] != N_GAINS or ipar.shape[0] < n_par
+            or dist.shape[0] != n or dist.shape[1] != 4 or dist.shape[3] != 3
+            or inputs.shape[0] != n or inputs.shape[1] != N_INPUTS or env.shape[0] != N_ENV
+            or est.shape[0] != N_ESTIMATE
+        ):  # fmt: skip
+            raise ConfigError("deriv: an input array does not match the layout in engine.py")
+        if (
+            dhs.shape[0] != n or dhs.shape[1] != N_STATE or dp.shape[0] != N_STATE
+            or sig.shape[0] != n or sig.shape[1] != N_SIGNALS
+            or iout.shape[0] != N_INVADER_SIGNALS or vg.shape[0] != n or vg.shape[1] != 4
+        ):  # fmt: skip
+            raise ConfigError("deriv: an output buffer does not match the layout in engine.py")
+
+    key = "validate-" + config.key
+    return _jit.part(run, key=key), _jit.part(deriv, key=key)
+
+
 @cache
 def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
     """Compose and compile the closed loop for ``config`` (memoised per configuration)."""
@@ -358,20 +507,18 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
         return saturated
 
     rates = _jit.part(deriv, key=key, inline=True)
+    check_run, check_deriv = _make_validators(config)
 
     def deriv_entry(
         t, hs, p, vessel, slots, law, gains, ipar, dist, inputs, env, est,
         dhs, dp, sig, iout, vg,
     ):  # fmt: skip
-        # The entry point for Python callers (solve_ivp): the parts write the buffers
+        # The entry point for Python callers (solve_ivp): the parts index the arrays
         # without bounds checks, so their sizes are checked here, once per call.
-        n = hs.shape[0]
-        if (
-            dhs.shape[0] < n or sig.shape[0] < n or vg.shape[0] < n or dp.shape[0] < p.shape[0]
-            or iout.shape[0] < N_INVADER_SIGNALS or sig.shape[1] < N_SIGNALS
-            or vg.shape[1] < 4 or dhs.shape[1] < N_STATE
-        ):  # fmt: skip
-            raise ValueError("deriv: an output buffer is smaller than the layout in engine.py")
+        check_deriv(
+            t, hs, p, vessel, slots, law, gains, ipar, dist, inputs, env, est, dhs, dp, sig,
+            iout, vg,
+        )  # fmt: skip
         return rates(
             t, hs, p, vessel, slots, law, gains, ipar, dist, inputs, env, est, dhs, dp, sig,
             iout, vg,
@@ -382,9 +529,11 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
 
     def run_one(
         b, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate,
-        noise, step0, n_steps, dt, record_every, tol,
+        noise, step0, n_steps, dt, rec0, record_every, rec_end, observe_first, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
+        if status[b, 0] != OK:
+            return  # failed in an earlier call: the run stopped there, as in one call
         # Every array below is borrowed (no reference count, see _jit.borrow): the parts
         # are separate functions, and counting references at each call cost half the time.
         borrow = _jit.borrow
@@ -420,9 +569,12 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
                     vb, sb, lb, gb, ib, db, ub, eb, est, ks[stage], qs[stage], sig, iout, vg,
                 )  # fmt: skip
                 if stage == 0:
-                    _observe(step, hs, sig, saturated, tol, stats_b, status_b)
-                    if n_rec > 0 and (s % record_every == 0 or s == n_steps):
-                        r = s // record_every if s % record_every == 0 else n_rec - 1
+                    # A call that continues a run starts at the step point its
+                    # predecessor ended on, and observed: each point counts once.
+                    if s > 0 or observe_first != 0:
+                        _observe(step, hs, sig, saturated, tol, stats_b, status_b)
+                    r = _record_row(step, rec0, record_every, rec_end, n_rec)
+                    if r >= 0:
                         _record(r, b, hs, p, iout, sig, rec_h, rec_i, rec_s)
                     if s == n_steps:
                         break
@@ -431,7 +583,7 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
             _path(dt / 6.0, ks, stats_b)
             _rk4_combine(hs, dt / 6.0, ks)
             _rk4_combine1(p, dt / 6.0, qs)
-            code, vehicle = _check(hs, p)
+            code, vehicle = _check(hs, p, ks, qs)
             if code != OK:
                 status_b[0] = code
                 status_b[1] = step + 1
@@ -441,8 +593,8 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
 
     run_one = _jit.part(run_one, key=key)
 
-    run_serial, run_parallel = _batch_loops(run_one, _one_per_scenario, key)
-    lanes = _build_lanes(config) if lanes_supported(config) else (None, None)
+    run_serial, run_parallel = _batch_loops(run_one, _one_per_scenario, check_run, key)
+    lanes = _build_lanes(config, check_run) if lanes_supported(config) else (None, None)
     return Kernel(
         config=config,
         deriv=deriv,
@@ -475,7 +627,7 @@ def lanes_supported(config: KernelConfig) -> bool:
 LANES = 64
 
 
-def _build_lanes(config: KernelConfig):
+def _build_lanes(config: KernelConfig, check):
     """The lane kernels of ``config``: same signature and results as ``run_serial``.
 
     Scenarios are taken in blocks of :data:`LANES`; a block's hunters are copied into
@@ -559,12 +711,18 @@ def _build_lanes(config: KernelConfig):
 
     def run_block(
         blk, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate,
-        noise, step0, n_steps, dt, record_every, tol,
+        noise, step0, n_steps, dt, rec0, record_every, rec_end, observe_first, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
         borrow = _jit.borrow
         b0 = blk * LANES
         n_lanes = min(LANES, hunters.shape[0] - b0)
+        alive = 0
+        for lane in range(n_lanes):
+            if status[b0 + lane, 0] == OK:
+                alive += 1
+        if alive == 0:
+            return  # every scenario of the block failed in an earlier call
         n, n_p = hunters.shape[1], invader.shape[1]
         own = (
             np.empty((N_STATE, n, n_lanes)), np.empty((N_STATE, n, n_lanes)),
@@ -601,19 +759,20 @@ def _build_lanes(config: KernelConfig):
             ws[1, lane] = law[b, 1]
             es[0, lane] = eb[b, LIMITS]
             es[1, lane] = eb[b, LIMITS + 1]
+        for lane in range(n_lanes):
+            active[lane] = stt[b0 + lane, 0] == OK
         n_rec = rec_hunters.shape[0]
         half = 0.5 * dt
         sixth = dt / 6.0
-        alive = n_lanes
         for s in range(n_steps + 1):
             step = step0 + s
             t = step * dt
             lane_deriv(t, b0, xs, ps, vs, ss, ws, gs, es, ib, vb, eb, xb, ks[0], qs[0], sg, io)
-            record = n_rec > 0 and (s % record_every == 0 or s == n_steps)
-            r = s // record_every if s % record_every == 0 else n_rec - 1
-            _observe_lanes(step, xs, sg, tol, st, stt, b0, active, acc)
+            if s > 0 or observe_first != 0:
+                _observe_lanes(step, xs, sg, tol, st, stt, b0, active, acc)
+            r = _record_row(step, rec0, record_every, rec_end, n_rec)
             for lane in range(n_lanes):
-                if record and active[lane]:
+                if r >= 0 and active[lane]:
                     _gather(xs, sg, lane, hrow, srow)
                     _record(r, b0 + lane, hrow, ps[lane], io[lane], srow, rec_h, rec_i, rec_s)
             if s == n_steps:
@@ -634,12 +793,11 @@ def _build_lanes(config: KernelConfig):
                         ps[lane, c] += _increment(
                             sixth, qs[0, lane, c], qs[1, lane, c], qs[2, lane, c], qs[3, lane, c]
                         )
-            _screen_lanes(xs, ps, acc[1])
+            _screen_lanes(xs, ps, ks, qs, acc[1])
             for lane in range(n_lanes):
                 if not active[lane] or acc[1, lane] == 0.0:
                     continue
-                _gather(xs, sg, lane, hrow, srow)
-                code, vehicle = _check(hrow, ps[lane])
+                code, vehicle = _check_lane(xs, ps, ks, qs, lane)
                 if code != OK:
                     stt[b0 + lane, 0] = code
                     stt[b0 + lane, 1] = step + 1
@@ -659,39 +817,50 @@ def _build_lanes(config: KernelConfig):
 
     run_block = _jit.part(run_block, key=key)
 
-    return _batch_loops(run_block, _blocks, key)
+    return _batch_loops(run_block, _blocks, check, key)
 
 
-def _batch_loops(body, units, key: str):
+def _batch_loops(body, units, check, key: str):
     """Compile the serial and the ``prange`` batch loops around ``body``.
 
     ``body(u, hunters, …, status)`` integrates work unit u (a scenario, or a block of
-    lanes) of the batch; ``units(B)`` is the number of units of a batch of B scenarios.
+    lanes) of the batch; ``units(B)`` is the number of units of a batch of B scenarios;
+    ``check`` (from :func:`_make_validators`) checks the arguments first.
     Returns ``(serial, parallel)``, both with the signature of ``run_serial``.
     """
 
     def serial(
         hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
-        step0, n_steps, dt, record_every, tol,
+        step0, n_steps, dt, rec0, record_every, rec_end, observe_first, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
+        check(
+            hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate,
+            noise, step0, n_steps, dt, rec0, record_every, rec_end, observe_first, tol,
+            rec_hunters, rec_invader, rec_signals, stats, status,
+        )  # fmt: skip
         for u in range(units(hunters.shape[0])):
             body(
                 u, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
-                estimate, noise, step0, n_steps, dt, record_every, tol,
-                rec_hunters, rec_invader, rec_signals, stats, status,
+                estimate, noise, step0, n_steps, dt, rec0, record_every, rec_end,
+                observe_first, tol, rec_hunters, rec_invader, rec_signals, stats, status,
             )  # fmt: skip
 
     def parallel(
         hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate, noise,
-        step0, n_steps, dt, record_every, tol,
+        step0, n_steps, dt, rec0, record_every, rec_end, observe_first, tol,
         rec_hunters, rec_invader, rec_signals, stats, status,
     ):  # fmt: skip
+        check(
+            hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env, estimate,
+            noise, step0, n_steps, dt, rec0, record_every, rec_end, observe_first, tol,
+            rec_hunters, rec_invader, rec_signals, stats, status,
+        )  # fmt: skip
         for u in numba.prange(units(hunters.shape[0])):
             body(
                 u, hunters, invader, vessel, slots, law, gains, ipar, dist, inputs, env,
-                estimate, noise, step0, n_steps, dt, record_every, tol,
-                rec_hunters, rec_invader, rec_signals, stats, status,
+                estimate, noise, step0, n_steps, dt, rec0, record_every, rec_end,
+                observe_first, tol, rec_hunters, rec_invader, rec_signals, stats, status,
             )  # fmt: skip
 
     return _jit.kernel(serial, key=key), _jit.kernel(parallel, key=key, parallel=True)
@@ -896,11 +1065,39 @@ def _observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
 
 
 @_jit.part(inline=True)
-def _screen_lanes(xs, ps, flags):
-    """Flag the lanes (``flags`` (L,), 1.0) in which :func:`_check` could find a failure.
+def _record_row(step, rec0, record_every, rec_end, n_rec):
+    """The record row of step point ``step``, or −1 for a point that is not recorded.
 
-    A cheap test across lanes (vectorised): any non-finite or runaway hunter state or a
-    hunter within MIN_RANGE of the invader; the flagged lanes then get the exact check.
+    Rows are every ``record_every``-th step from ``rec0`` and the last step ``rec_end``
+    (:func:`usvhunt.simulation.record_steps`), in absolute steps, so a run advanced in
+    several calls records the same samples as one call. The entry point checks that
+    ``rec0`` ≤ ``step`` ≤ ``rec_end`` and the number of rows.
+    """
+    if n_rec == 0:
+        return -1
+    rel = step - rec0
+    if rel % record_every == 0:
+        return rel // record_every
+    return n_rec - 1 if step == rec_end else -1
+
+
+@_jit.part(inline=True)
+def _runaway(x, y, u, v, r, vx, vy):
+    """Whether a vehicle is beyond POSITION_BOUND or faster than DIVERGENCE_BOUND."""
+    return (
+        max(abs(x), abs(y)) > POSITION_BOUND
+        or max(abs(u), abs(v), abs(r), abs(vx), abs(vy)) > DIVERGENCE_BOUND
+    )
+
+
+@_jit.part(inline=True)
+def _screen_lanes(xs, ps, ks, qs, flags):
+    """Flag the lanes (``flags`` (L,), 1.0) in which :func:`_check_lane` could find a failure.
+
+    A cheap test across lanes (vectorised): any non-finite or runaway state (hunter or
+    invader; ``ks``/``qs`` hold the step's RK4 stages, the first of which is the velocity
+    at the step's start) or a hunter within MIN_RANGE of the invader; the flagged lanes
+    then get the exact check.
     """
     n, n_lanes = xs.shape[1], xs.shape[2]
     for lane in range(n_lanes):
@@ -910,30 +1107,86 @@ def _screen_lanes(xs, ps, flags):
             bad = False
             for c in range(N_STATE):
                 bad = bad or not math.isfinite(xs[c, i, lane])
-            speed = max(abs(xs[3, i, lane]), abs(xs[4, i, lane]), abs(xs[5, i, lane]))
+            far = max(abs(xs[0, i, lane]), abs(xs[1, i, lane])) > POSITION_BOUND
+            speed = max(
+                abs(xs[3, i, lane]), abs(xs[4, i, lane]), abs(xs[5, i, lane]),
+                abs(ks[0, 0, i, lane]), abs(ks[0, 1, i, lane]),
+            )  # fmt: skip
             dx = ps[lane, 0] - xs[0, i, lane]
             dy = ps[lane, 1] - xs[1, i, lane]
-            bad = bad or speed > DIVERGENCE_BOUND or dx * dx + dy * dy < MIN_RANGE * MIN_RANGE
+            bad = (
+                bad or far or speed > DIVERGENCE_BOUND or dx * dx + dy * dy < MIN_RANGE * MIN_RANGE
+            )
             flags[lane] = 1.0 if bad else flags[lane]
     for lane in range(n_lanes):
         for c in range(ps.shape[1]):
             flags[lane] = flags[lane] if math.isfinite(ps[lane, c]) else 1.0
+        if _runaway(
+            ps[lane, 0], ps[lane, 1], ps[lane, 3], ps[lane, 4], ps[lane, 5],
+            qs[0, lane, 0], qs[0, lane, 1],
+        ):  # fmt: skip
+            flags[lane] = 1.0
 
 
 @_jit.part(inline=True)
-def _check(hs, p):
-    """(code, vehicle) after a step: non-finite or runaway state, or a hunter on the invader."""
+def _check(hs, p, ks, qs):
+    """(code, vehicle) after a step: the divergence screen of one scenario.
+
+    ``hs`` (N, 8) and ``p`` (8,) are the states after the step; ``ks`` (4, N, 8) and
+    ``qs`` (4, 8) the step's RK4 stages, the first of which holds every vehicle's
+    ground velocity at the step's start (for a kinematic hunter its only velocity).
+    In this order: a non-finite hunter state (DIVERGED, hunter); the invader non-finite
+    or runaway (DIVERGED, −1) — checked before the hunters' bounds, because hunters that
+    chase a runaway invader run away with it; a hunter beyond POSITION_BOUND or faster
+    than DIVERGENCE_BOUND (DIVERGED, hunter); a hunter within MIN_RANGE of the invader
+    (ON_INVADER, hunter). (OK, 0) otherwise.
+    """
     for i in range(hs.shape[0]):
         for c in range(hs.shape[1]):
             if not math.isfinite(hs[i, c]):
                 return DIVERGED, i
-        if max(abs(hs[i, 3]), abs(hs[i, 4]), abs(hs[i, 5])) > DIVERGENCE_BOUND:
+    for c in range(p.shape[0]):
+        if not math.isfinite(p[c]):
+            return DIVERGED, -1
+    if _runaway(p[0], p[1], p[3], p[4], p[5], qs[0, 0], qs[0, 1]):
+        return DIVERGED, -1
+    for i in range(hs.shape[0]):
+        if _runaway(hs[i, 0], hs[i, 1], hs[i, 3], hs[i, 4], hs[i, 5], ks[0, i, 0], ks[0, i, 1]):
             return DIVERGED, i
         dx = p[0] - hs[i, 0]
         dy = p[1] - hs[i, 1]
         if dx * dx + dy * dy < MIN_RANGE * MIN_RANGE:  # l < MIN_RANGE without a hypot call
             return ON_INVADER, i
-    for c in range(p.shape[0]):
-        if not math.isfinite(p[c]):
+    return OK, 0
+
+
+@_jit.part(inline=True)
+def _check_lane(xs, ps, ks, qs, lane):
+    """:func:`_check` for one lane of a block: the same tests in the same order.
+
+    ``xs`` (8, N, L), ``ps`` (L, n_p), ``ks`` (4, 8, N, L), ``qs`` (4, L, n_p).
+    """
+    n = xs.shape[1]
+    for i in range(n):
+        for c in range(N_STATE):
+            if not math.isfinite(xs[c, i, lane]):
+                return DIVERGED, i
+    for c in range(ps.shape[1]):
+        if not math.isfinite(ps[lane, c]):
             return DIVERGED, -1
+    if _runaway(
+        ps[lane, 0], ps[lane, 1], ps[lane, 3], ps[lane, 4], ps[lane, 5],
+        qs[0, lane, 0], qs[0, lane, 1],
+    ):  # fmt: skip
+        return DIVERGED, -1
+    for i in range(n):
+        if _runaway(
+            xs[0, i, lane], xs[1, i, lane], xs[3, i, lane], xs[4, i, lane], xs[5, i, lane],
+            ks[0, 0, i, lane], ks[0, 1, i, lane],
+        ):  # fmt: skip
+            return DIVERGED, i
+        dx = ps[lane, 0] - xs[0, i, lane]
+        dy = ps[lane, 1] - xs[1, i, lane]
+        if dx * dx + dy * dy < MIN_RANGE * MIN_RANGE:
+            return ON_INVADER, i
     return OK, 0

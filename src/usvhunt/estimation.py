@@ -17,19 +17,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from pydantic import ConfigDict
 
 from ._jit import part
-from .errors import ConfigError, check_integer, check_nonnegative, check_positive
+from .errors import (
+    ConfigError,
+    check_choice,
+    check_integer,
+    check_nonnegative,
+    check_positive,
+    set_checked,
+)
 from .layout import SENSE
 
 #: Layout of one scenario's estimator row.
 ESTIMATE = ("t_fix", "x", "vx", "pxx", "pxv", "pvv", "y", "vy", "pyy", "pyv", "pvv_y")
 #: Prior standard deviation of the invader's velocity at the first fix, m/s.
 PRIOR_SPEED_STD = 1.0
+SensingKind = Literal["truth", "kalman"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -42,21 +50,27 @@ class Sensing:
 
     __pydantic_config__ = ConfigDict(extra="forbid")
 
-    kind: Literal["truth", "kalman"] = "truth"
+    kind: SensingKind = "truth"
     period: float = 0.1
     noise: float = 0.0
     process_noise: float = 0.01
     seed: int = 0
 
     def __post_init__(self) -> None:
-        check_positive("period", self.period)
-        check_nonnegative("noise", self.noise)
-        check_positive("process_noise", self.process_noise)
-        check_integer("seed", self.seed, 0)
+        set_checked(self, "kind", check_choice("kind", self.kind, get_args(SensingKind)))
+        set_checked(self, "period", check_positive("period", self.period))
+        set_checked(self, "noise", check_nonnegative("noise", self.noise))
+        set_checked(self, "process_noise", check_positive("process_noise", self.process_noise))
+        set_checked(self, "seed", check_integer("seed", self.seed, 0))
 
     def every(self, dt: float) -> int:
         """Steps between fixes; raises if ``period`` is not a whole number of steps."""
-        m = round(self.period / dt)
+        ratio = self.period / dt
+        if not math.isfinite(ratio) or ratio > 2**53:  # round() would overflow or lose steps
+            raise ConfigError(
+                f"sensing.period ({self.period!r}) is {ratio:.3g} steps dt ({dt!r}): too many"
+            )
+        m = round(ratio)
         if m < 1 or abs(m * dt - self.period) > 1e-9 * max(1.0, self.period):
             raise ConfigError(
                 f"sensing.period ({self.period!r}) must be a whole number of steps dt ({dt!r})"

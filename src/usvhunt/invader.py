@@ -25,18 +25,31 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 import numpy as np
 from pydantic import ConfigDict, Field
 
 from ._jit import part
 from .autopilot import GAIN_PRESETS, PIDGains, pid_track
-from .errors import ConfigError, check_finite, check_positive
+from .errors import (
+    MAX_ANGLE,
+    MAX_COORDINATE,
+    MAX_SPEED,
+    ConfigError,
+    check_choice,
+    check_finite,
+    check_instance,
+    check_integer,
+    check_positive,
+    check_str,
+    set_checked,
+)
 from .trig import sincos
 from .vessel import vessel_rates
 
 TUNED_HEADING = GAIN_PRESETS["tuned"].heading
+Strategy = Literal["nearest", "gap"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,6 +60,10 @@ class PIDPair:
 
     surge: PIDGains = field(default_factory=lambda: PIDGains(kp=12.0, ki=0.7))
     heading: PIDGains = field(default_factory=lambda: TUNED_HEADING)
+
+    def __post_init__(self) -> None:
+        check_instance("surge", self.surge, PIDGains)
+        check_instance("heading", self.heading, PIDGains)
 
     def as_row(self) -> list[float]:
         """``[k_pu, k_iu, k_du, k_pψ, k_iψ, k_dψ]``."""
@@ -65,8 +82,9 @@ class ConstantVelocity:
     vy: float = 0.0
 
     def __post_init__(self) -> None:
-        check_finite("vx", self.vx)
-        check_finite("vy", self.vy)
+        check_choice("kind", self.kind, ("constant",))
+        for name in ("vx", "vy"):
+            set_checked(self, name, check_finite(name, getattr(self, name), MAX_SPEED, "m/s"))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -89,8 +107,13 @@ class SinusoidalVelocity:
     phy: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("vx", "vy", "ax", "ay", "wx", "wy", "phx", "phy"):
-            check_finite(name, getattr(self, name))
+        check_choice("kind", self.kind, ("sinusoidal",))
+        for name in ("vx", "vy", "ax", "ay"):
+            set_checked(self, name, check_finite(name, getattr(self, name), MAX_SPEED, "m/s"))
+        for name in ("wx", "wy"):
+            set_checked(self, name, check_finite(name, getattr(self, name)))
+        for name in ("phx", "phy"):
+            set_checked(self, name, check_finite(name, getattr(self, name), MAX_ANGLE, "rad"))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -105,8 +128,10 @@ class FunctionVelocity:
     label: str = "function"
 
     def __post_init__(self) -> None:
+        check_choice("kind", self.kind, ("function",))
         if not callable(self.function):
-            raise ConfigError(f"function must be callable, got {self.function!r}")
+            raise ConfigError(f"function must be callable, got {self.function!r}", field="function")
+        check_str("label", self.label)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -122,12 +147,17 @@ class EvasiveMotion:
     __pydantic_config__ = ConfigDict(extra="forbid")
 
     kind: Literal["evasive"] = "evasive"
-    strategy: Literal["nearest", "gap"] = "gap"
+    strategy: Strategy = "gap"
     max_speed: float = 0.3
     gains: PIDPair = field(default_factory=lambda: PIDPair())
 
     def __post_init__(self) -> None:
-        check_positive("max_speed", self.max_speed)
+        check_choice("kind", self.kind, ("evasive",))
+        check_choice("strategy", self.strategy, get_args(Strategy))
+        set_checked(
+            self, "max_speed", check_positive("max_speed", self.max_speed, MAX_SPEED, "m/s")
+        )
+        check_instance("gains", self.gains, PIDPair)
 
 
 VelocityModel = Annotated[
@@ -151,10 +181,12 @@ class Invader:
     heading: float | None = None
 
     def __post_init__(self) -> None:
-        check_finite("x", self.x)
-        check_finite("y", self.y)
+        for name in ("x", "y"):
+            set_checked(self, name, check_finite(name, getattr(self, name), MAX_COORDINATE, "m"))
+        models = (ConstantVelocity, SinusoidalVelocity, FunctionVelocity, EvasiveMotion)
+        check_instance("velocity", self.velocity, models)
         if self.heading is not None:
-            check_finite("heading", self.heading)
+            set_checked(self, "heading", check_finite("heading", self.heading, MAX_ANGLE, "rad"))
 
     @property
     def model(self) -> str:
@@ -195,6 +227,8 @@ class Invader:
 
 def sample_velocity(model: FunctionVelocity, dt: float, n_steps: int) -> np.ndarray:
     """Evaluate ``model.function`` at t = j·dt/2, j = 0 … 2·n_steps; shape (2·n_steps+1, 2)."""
+    dt = check_positive("dt", dt)
+    n_steps = check_integer("n_steps", n_steps, 1)
     times = 0.5 * dt * np.arange(2 * n_steps + 1)
     out = np.empty((times.size, 2))
     for j, t in enumerate(times):
@@ -204,10 +238,10 @@ def sample_velocity(model: FunctionVelocity, dt: float, n_steps: int) -> np.ndar
             raise ConfigError(
                 f"invader.velocity.function({t:g}) raised {type(exc).__name__}: {exc}"
             ) from exc
-        if value.shape != (2,) or not np.all(np.isfinite(value)):
+        if value.shape != (2,) or not np.all(np.abs(value) <= MAX_SPEED):
             raise ConfigError(
-                f"invader.velocity.function({t:g}) must return two finite numbers (vx, vy), "
-                f"got {value!r}"
+                f"invader.velocity.function({t:g}) must return two finite numbers (vx, vy) "
+                f"within ±{MAX_SPEED:g} m/s, got {value!r}"
             )
         out[j] = value
     return out

@@ -1,14 +1,20 @@
-"""Writing files whole or not at all: write to a temporary name, then rename."""
+"""Writing files and directories whole or not at all: write to a temporary name, then rename.
+
+Also the checks the command line makes on ``--out`` before anything runs.
+"""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from .errors import ConfigError
 
 
 @contextmanager
@@ -23,9 +29,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     tmp_path = Path(tmp)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
+    os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
     try:
         yield tmp_path
         os.replace(tmp_path, path)
@@ -43,3 +47,114 @@ def write_text(path: str | os.PathLike, text: str) -> None:
 def write_json(path: str | os.PathLike, data: Any) -> None:
     """Write ``data`` as indented JSON atomically (NaN is refused: JSON has none)."""
     write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+
+def _nearest_existing(path: Path) -> Path:
+    """``path`` or its closest ancestor that exists."""
+    path = Path(os.path.abspath(path))
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _check_creatable(path: Path, option: str) -> None:
+    """Refuse ``path`` unless it (or its missing parents) can be created: probe, then clean up.
+
+    The probe makes and removes one temporary directory in the closest existing ancestor,
+    so a read-only place, a parent that is a file or a missing permission is found before
+    anything runs (``os.access`` says "writable" for root even on a read-only mount).
+    """
+    base = _nearest_existing(path.parent)
+    if not base.is_dir():
+        raise ConfigError(f"{option} {str(path)!r}: cannot be created, {str(base)!r} is a file")
+    try:
+        probe = tempfile.mkdtemp(prefix=".usvhunt-probe-", dir=base)
+    except OSError as exc:
+        raise ConfigError(
+            f"{option} {str(path)!r}: cannot write in {str(base)!r} ({exc.strerror})"
+        ) from None
+    os.rmdir(probe)
+
+
+def check_output_dir(
+    path: str | os.PathLike, *, force: bool, marker: str, option: str = "--out"
+) -> Path:
+    """Check, before anything runs, that ``path`` can become an output directory.
+
+    Refused with one :class:`ConfigError` naming ``option`` and the path: an existing
+    file; a directory that is not empty (unless ``force``); with ``force``, a non-empty
+    directory without ``marker`` (a file an earlier usvhunt command wrote there), so that
+    ``--force`` never deletes a directory usvhunt did not make; a path that cannot be
+    created or written. Returns the path.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{option} {str(path)!r}: is a file, not a directory")
+    if path.is_dir():
+        try:
+            empty = next(path.iterdir(), None) is None
+        except OSError as exc:
+            raise ConfigError(f"{option} {str(path)!r}: cannot read ({exc.strerror})") from None
+        if not empty and not force:
+            raise ConfigError(
+                f"{option} {str(path)!r}: directory is not empty; choose a new directory, "
+                f"or add --force to replace it whole"
+            )
+        if not empty and not (path / marker).is_file():
+            raise ConfigError(
+                f"{option} {str(path)!r}: --force replaces only a directory usvhunt wrote "
+                f"(with {marker}); this one has none, remove it yourself if you mean it"
+            )
+    _check_creatable(path, option)
+    return path
+
+
+def check_output_file(path: str | os.PathLike, *, option: str = "--out") -> Path:
+    """Check, before anything runs, that a file can be written at ``path``.
+
+    Refused with one :class:`ConfigError`: a path that is a directory, or one whose
+    directory cannot be created or written. An existing file is replaced (atomically).
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{option} {str(path)!r}: is a directory, give a file name")
+    _check_creatable(path, option)
+    return path
+
+
+@contextmanager
+def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a new temporary directory beside ``path``; on success it replaces ``path`` whole.
+
+    Everything is written into the temporary directory; only when the block ends without
+    an error (or KeyboardInterrupt) is an existing ``path`` moved aside, the new directory
+    renamed onto ``path`` and the old one deleted. On error the temporary directory is
+    removed and ``path`` is left as it was, so a reader never finds a half-written or
+    mixed output directory.
+    """
+    path = Path(os.path.abspath(path))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
+    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700; give the usual permissions
+    try:
+        yield tmp
+        if path.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old-", dir=path.parent))
+            os.replace(path, old / path.name)
+            try:
+                os.replace(tmp, path)
+            except BaseException:
+                os.replace(old / path.name, path)
+                raise
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask

@@ -19,29 +19,48 @@ from .errors import ConfigError
 from .output import write_text
 
 _CSS = """
-body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 60em; color: #222;
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 64em; color: #222;
        padding: 0 1em; }
 h1 { font-size: 1.6em; } h2 { font-size: 1.25em; margin-top: 1.6em; }
 table { border-collapse: collapse; } td, th { border: 1px solid #bbb; padding: .25em .6em; }
 th { background: #eee; text-align: left; } td.num { font-family: monospace; }
 pre { background: #f6f6f6; border: 1px solid #ddd; padding: .8em; overflow-x: auto; }
-figure { display: inline-block; margin: .5em; vertical-align: top; }
-figure img { max-width: 28em; border: 1px solid #ddd; }
+figure { display: block; margin: 1em 0; }
+figure img { display: block; width: 100%; height: auto; border: 1px solid #ddd;
+             cursor: zoom-in; }
+figure#animation img { width: auto; max-width: 100%; }
 figcaption { font-size: .9em; color: #555; }
+/* Click to enlarge, without script: the label toggles a hidden checkbox, and a checked
+   box turns its label into a full-window overlay showing the same image. */
+input.zoom { position: absolute; opacity: 0; pointer-events: none; }
+input.zoom:checked + label { position: fixed; inset: 0; z-index: 10; margin: 0;
+  background: rgba(20, 20, 20, .92); display: flex; align-items: center;
+  justify-content: center; cursor: zoom-out; }
+input.zoom:checked + label img { width: auto; height: auto; max-width: 98vw;
+  max-height: 98vh; background: #fff; cursor: zoom-out; }
+input.zoom:focus-visible + label img { outline: 3px solid #1f77b4; }
 """
 
-_UNITS = {
-    "t_final": "s",
-    "final_distance_error_m": "m",
-    "final_bearing_error_rad": "rad",
-    "settling_time_s": "s",
-    "final_spacing_rad": "rad",
-    "heading_spread_rad": "rad",
-    "course_error_rad": "rad",
-    "min_separation_m": "m",
-    "peak_surge_force": "N",
-    "peak_yaw_moment": "N m",
-}
+#: What :func:`metric_unit` shows for a value without a unit, by its type.
+_NO_UNIT = {str: "— (label)", bool: "— (yes/no)", int: "— (count)", float: "1 (ratio)"}
+
+
+def metric_unit(key: str, value: Any) -> str:
+    """The unit shown beside metric ``key`` (never empty).
+
+    From :data:`usvhunt.metrics.METRIC_UNITS`; where that is "" (labels, flags, counts,
+    fractions), or for a key it does not list, what kind of value it is.
+    """
+    from . import metrics
+
+    unit = getattr(metrics, "METRIC_UNITS", {}).get(key, "")
+    if unit:
+        return unit
+    for suffix, text in (("_m", "m"), ("_s", "s"), ("_rad", "rad")):
+        if key.endswith(suffix):
+            return text
+    sample = value[0] if isinstance(value, list) and value else value
+    return _NO_UNIT.get(type(sample), "—")
 
 
 def _format(value: Any) -> str:
@@ -58,13 +77,21 @@ def _data_uri(data: bytes, mime: str) -> str:
     return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
 
 
-def _figure_png(fig, dpi: int = 100) -> bytes:
-    import matplotlib.pyplot as plt
-
+def _figure_png(fig, dpi: int = 110) -> bytes:
+    """PNG bytes of a :mod:`usvhunt.plots` figure (its own Agg canvas; no pyplot)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
-    plt.close(fig)
     return buf.getvalue()
+
+
+def _zoomable(name: str, uri: str, caption: str | None, fig_id: str | None = None) -> str:
+    """A figure that a click enlarges to the window (and a second click restores)."""
+    cap = f"<figcaption>{html.escape(caption)} (click to enlarge)</figcaption>" if caption else ""
+    return (
+        f'<figure id="{fig_id or "fig-" + name}"><input type="checkbox" class="zoom" '
+        f'id="zoom-{name}"><label for="zoom-{name}" title="click to enlarge">'
+        f'<img alt="{name}" src="{uri}"></label>{cap}</figure>'
+    )
 
 
 def build_report(
@@ -74,10 +101,11 @@ def build_report(
 
     ``animation`` embeds the run's GIF (:func:`usvhunt.animation.gif_bytes` with
     ``animation_options``, e.g. ``{"fps": 10, "speed": 20}``); it adds a few seconds and
-    about a megabyte.
+    about a megabyte. Figures fill the page width; a click enlarges one to the window
+    (CSS only). Every metric has its unit (:func:`metric_unit`).
     """
     from .metrics import summary_text
-    from .plots import FIGURES
+    from .plots import figures_for
     from .scenario import scenario_to_toml
 
     sc = result.scenario
@@ -106,15 +134,12 @@ def build_report(
     for key, value in metrics.items():
         parts.append(
             f"<tr><td>{esc(key)}</td><td class='num'>{esc(_format(value))}</td>"
-            f"<td>{esc(_UNITS.get(key, ''))}</td></tr>"
+            f"<td>{esc(metric_unit(key, value))}</td></tr>"
         )
     parts += ["</tbody></table>", "<h2>Figures</h2>", '<div id="figures">']
-    for name, draw in FIGURES.items():
+    for name, draw in figures_for(sc).items():
         uri = _data_uri(_figure_png(draw(result)), "image/png")
-        parts.append(
-            f'<figure id="fig-{name}"><img alt="{name}" src="{uri}">'
-            f"<figcaption>{name}</figcaption></figure>"
-        )
+        parts.append(_zoomable(name, uri, name))
     parts.append("</div>")
     if animation:
         from .animation import gif_bytes
@@ -122,7 +147,7 @@ def build_report(
         uri = _data_uri(gif_bytes(result, **(animation_options or {})), "image/gif")
         parts += [
             "<h2>Animation</h2>",
-            f'<figure id="animation"><img alt="animation" src="{uri}"></figure>',
+            _zoomable("animation", uri, None, fig_id="animation"),
         ]
     parts += [
         "<h2>Scenario</h2>",

@@ -12,13 +12,15 @@ import math
 
 import numpy as np
 
-from .errors import ConfigError, check_positive
+from .errors import ConfigError, check_finite, check_integer, check_positive
 
 
 def even_slots(n: int, phase: float = 0.0) -> np.ndarray:
     """α_id = phase + 2πi/N for i = 0 … N−1, shape (N,) [rad]."""
-    if n < 1:
+    if not isinstance(n, bool) and isinstance(n, int | np.integer) and n < 1:
         raise ConfigError(f"hunters: at least one hunter is required, got {n}")
+    n = check_integer("n", n, 1)
+    phase = check_finite("phase", phase)
     return phase + 2.0 * math.pi * np.arange(n) / n
 
 
@@ -35,6 +37,15 @@ def assign_slots(starts: np.ndarray, slots: np.ndarray) -> np.ndarray:
 
     ``starts`` and ``slots`` are (N, 2) positions [m]; hunter i then takes slot perm[i].
     """
+    starts = np.asarray(starts, dtype=float)
+    slots = np.asarray(slots, dtype=float)
+    if starts.ndim != 2 or starts.shape[1] != 2 or slots.shape != starts.shape:
+        raise ConfigError(
+            f"assign_slots: starts and slots must both be (N, 2), got {starts.shape} "
+            f"and {slots.shape}"
+        )
+    if not (np.all(np.isfinite(starts)) and np.all(np.isfinite(slots))):
+        raise ConfigError("assign_slots: starts and slots must be finite")
     cost = np.linalg.norm(starts[:, None, :] - slots[None, :, :], axis=-1)
     # Imported here: scipy.optimize costs 0.3 s at start-up, needed only for assignment.
     from scipy.optimize import linear_sum_assignment
@@ -57,12 +68,15 @@ def random_starts(
 
     Radius uniform in [r_min, r_max], polar angle and heading uniform on the circle.
     """
-    check_positive("r_min", r_min)
+    n = check_integer("n", n, 1)
+    r_min = check_positive("r_min", r_min)
+    r_max = check_finite("r_max", r_max)
+    if len(center) != 2:
+        raise ConfigError(f"center must be (x, y), got {center!r}")
+    cx, cy = (check_finite(f"center[{i}]", c) for i, c in enumerate(center))
     if r_max < r_min:
         raise ConfigError(f"r_max ({r_max!r}) must be >= r_min ({r_min!r})")
     radius = rng.uniform(r_min, r_max, n)
     theta = rng.uniform(-math.pi, math.pi, n)
     psi = rng.uniform(-math.pi, math.pi, n)
-    return np.stack(
-        [center[0] + radius * np.cos(theta), center[1] + radius * np.sin(theta), psi], axis=-1
-    )
+    return np.stack([cx + radius * np.cos(theta), cy + radius * np.sin(theta), psi], axis=-1)

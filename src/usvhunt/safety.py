@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pydantic import ConfigDict
 
 from ._jit import part
-from .errors import check_nonnegative, check_positive
+from .errors import MAX_COORDINATE, ConfigError, check_nonnegative, check_positive, set_checked
 from .layout import SAFETY
 
 
@@ -42,9 +42,15 @@ class Safety:
 
     def __post_init__(self) -> None:
         if self.radius is not None:
-            check_positive("radius", self.radius)
-        check_positive("gamma", self.gamma)
-        check_nonnegative("margin", self.margin)
+            set_checked(self, "radius", check_positive("radius", self.radius, MAX_COORDINATE, "m"))
+        set_checked(self, "gamma", check_positive("gamma", self.gamma))
+        set_checked(self, "margin", check_nonnegative("margin", self.margin))
+        if self.radius is not None and self.radius * (1.0 + self.margin) > MAX_COORDINATE:
+            raise ConfigError(
+                f"margin ({self.margin!r}) makes the filter's radius radius·(1 + margin) = "
+                f"{self.radius * (1.0 + self.margin):g} m, more than {MAX_COORDINATE:g} m",
+                field="margin",
+            )
 
     @property
     def active(self) -> bool:

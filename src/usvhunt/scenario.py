@@ -2,21 +2,26 @@
 
 A :class:`Scenario` holds the hunters' initial states and ring slots, the invader, gains,
 autopilot options, vessel parameters, disturbance and time grid. Files are TOML, validated
-at the boundary by pydantic over these same dataclasses (:func:`scenario_from_dict`): every
-error names the field and the bad value. :func:`scenario_to_toml` writes a file that loads
-back to an equal scenario.
+at the boundary by pydantic over these same dataclasses (:func:`scenario_from_dict`), in
+strict mode: a number must be a number (``1`` and ``1.0`` both are; ``"0.01"`` and
+``false`` are not), a boolean a boolean, an integer an integer. Every error names the field
+and the bad value. The Python API checks the same in each dataclass's ``__post_init__``.
+:func:`scenario_to_toml` writes a readable file that loads back to an equal scenario.
 
 The built-ins ``paper-constant``, ``paper-sinusoidal`` and ``paper-disturbed`` are the §4
-simulations with the printed gains.
+simulations with the printed gains; the others show the options beyond the paper.
 """
 
 from __future__ import annotations
 
+import datetime
+import difflib
+import json
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import MISSING, asdict, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
 import pydantic
@@ -28,7 +33,20 @@ from .autopilot import GAIN_PRESETS, AutopilotOptions, Gains, gains_preset
 from .current import Current
 from .disturbance import Disturbance
 from .engine import MIN_RANGE, KernelConfig
-from .errors import ConfigError, check_finite, check_integer, check_nonnegative, check_positive
+from .errors import (
+    MAX_ANGLE,
+    MAX_COORDINATE,
+    MAX_SPEED,
+    ConfigError,
+    check_choice,
+    check_finite,
+    check_instance,
+    check_integer,
+    check_nonnegative,
+    check_positive,
+    check_str,
+    set_checked,
+)
 from .estimation import Sensing
 from .invader import (
     ConstantVelocity,
@@ -42,11 +60,23 @@ from .ring import assign_slots, even_slots, random_starts, slot_positions
 from .safety import Safety
 from .vessel import VesselParams
 
+#: Most RK4 steps (t_final / dt) a scenario may have. At the engine's measured ~2.5e6
+#: vehicle-steps/s (one thread, docs/performance.md) this is ~2 min for three hunters and
+#: ~7 min for twelve; a step count beyond it is refused with the time it would take.
+MAX_STEPS = 100_000_000
+#: Measured engine throughput used for that estimate [vehicle-steps/s] (B = 1, one thread).
+ENGINE_THROUGHPUT = 2.5e6
+#: Largest scenario file read [bytes]; a twelve-hunter file is ~3 kB.
+MAX_FILE_BYTES = 16 * 2**20
+
+HunterModel = Literal["dynamic", "kinematic"]
+SlotAssignment = Literal["index", "optimal"]
+
 #: ``gains`` in a file: a preset name or a table; chosen by the input's type, so an error
-#: is reported against the branch the user meant.
+#: is reported against the branch the user meant (a table's fields, or the preset names).
 GainsField = Annotated[
     Annotated[Gains, Tag("table")] | Annotated[Literal["paper", "tuned"], Tag("preset")],
-    Discriminator(lambda v: "preset" if isinstance(v, str) else "table"),
+    Discriminator(lambda v: "table" if isinstance(v, dict | Gains) else "preset"),
 ]
 
 
@@ -56,7 +86,8 @@ class Hunter:
 
     (x, y) [m], ψ [rad], (u, v) [m/s], r [rad/s]; slot radius ``l_d`` [m] and bearing
     ``alpha_d`` [rad] (direction from the hunter to the invader at the slot). ``alpha_d``
-    None spaces all hunters evenly: α_id = ring_phase + 2πi/N.
+    None spaces all hunters evenly: α_id = ring_phase + 2πi/N. Positions and ``l_d`` are
+    limited to ±1e9 m, speeds to ±1e3 m/s and angles to ±1e6 rad (usvhunt.errors).
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid")
@@ -71,11 +102,15 @@ class Hunter:
     alpha_d: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("x", "y", "psi", "u", "v", "r"):
-            check_finite(name, getattr(self, name))
-        check_positive("l_d", self.l_d)
+        for name in ("x", "y"):
+            set_checked(self, name, check_finite(name, getattr(self, name), MAX_COORDINATE, "m"))
+        for name in ("u", "v"):
+            set_checked(self, name, check_finite(name, getattr(self, name), MAX_SPEED, "m/s"))
+        set_checked(self, "psi", check_finite("psi", self.psi, MAX_ANGLE, "rad"))
+        set_checked(self, "r", check_finite("r", self.r))
+        set_checked(self, "l_d", check_positive("l_d", self.l_d, MAX_COORDINATE, "m"))
         if self.alpha_d is not None:
-            check_finite("alpha_d", self.alpha_d)
+            set_checked(self, "alpha_d", check_finite("alpha_d", self.alpha_d, MAX_ANGLE, "rad"))
 
     def initial_state(self) -> np.ndarray:
         """State row ``[x, y, ψ, u, v, r, 0, 0]`` (integrators start at zero)."""
@@ -84,9 +119,22 @@ class Hunter:
 
 @dataclass(frozen=True, kw_only=True)
 class Settling:
-    """The settling criterion: max|e_l| < ``distance`` [m] and max|e_α| < ``bearing`` [rad].
+    """When the hunters count as settled, and when the invader counts as captured.
 
-    The invader counts as *captured* once the criterion has held for ``hold`` [s].
+    The *criterion* at time t is max_i |e_l,i| < ``distance`` [m] and
+    max_i |e_α,i| < ``bearing`` [rad] over all hunters i (checked at every step).
+
+    - **Settled**: the criterion holds throughout a final interval that reaches the
+      end of the run and lasts at least ``hold`` [s]. The *settling time* is the start of
+      that final interval: the last entry into the band, after which the criterion holds
+      to the end. Entering the band early and leaving it again does not count; a run whose
+      final interval in the band is shorter than ``hold`` has not settled.
+    - **Captured**: the first time the criterion has held continuously for ``hold`` [s];
+      the *capture time* is that instant (the end of the first such interval). A capture
+      stands even if the band is left later.
+
+    With ``hold`` = 0, settled means "in the band from the settling time to the end" and
+    the capture time is the first step in the band.
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid")
@@ -96,22 +144,47 @@ class Settling:
     hold: float = 10.0
 
     def __post_init__(self) -> None:
-        check_positive("distance", self.distance)
-        check_positive("bearing", self.bearing)
-        check_nonnegative("hold", self.hold)
+        set_checked(self, "distance", check_positive("distance", self.distance))
+        set_checked(self, "bearing", check_positive("bearing", self.bearing))
+        set_checked(self, "hold", check_nonnegative("hold", self.hold))
+
+
+def _duration(seconds: float) -> str:
+    """A rough human duration: '40 s', '2.8 h', '3.2e+04 years'."""
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= 2 * size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.2g} s"
+
+
+#: The parts of a scenario and the class each must be (checked in the Python API).
+_PART_TYPES: dict[str, type | tuple[type, ...]] = {
+    "invader": Invader,
+    "gains": Gains,
+    "autopilot": AutopilotOptions,
+    "vessel": VesselParams,
+    "disturbance": Disturbance,
+    "settling": Settling,
+    "current": Current,
+    "limits": Limits,
+    "safety": Safety,
+    "sensing": Sensing,
+}
 
 
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
     """A complete, validated simulation set-up.
 
-    ``dt`` [s] is the RK4 step, ``t_final`` [s] a whole number of steps; every
-    ``record_every``-th step (and the last) is recorded. ``gains`` is a preset name
-    (``"paper"``, ``"tuned"``) or :class:`Gains`; it is stored resolved. ``ring_rate`` ω
-    [rad/s] rotates all slots, α_id(t) = α_id(0) + ω t (0: the paper's fixed ring).
-    ``hunter_model`` ``"kinematic"`` replaces vessel and autopilot by ideal velocity tracking.
-    ``slot_assignment`` ``"optimal"`` matches hunters to slots by least total travel.
-    ``current``, ``limits``, ``safety`` and ``sensing`` are off by default.
+    ``dt`` [s] is the RK4 step, ``t_final`` [s] a whole number of steps, at most
+    :data:`MAX_STEPS` of them; every ``record_every``-th step (1 … n_steps) and the last is
+    recorded. ``gains`` is a preset name (``"paper"``, ``"tuned"``) or :class:`Gains`; it
+    is stored resolved. ``ring_rate`` ω [rad/s] rotates all slots,
+    α_id(t) = α_id(0) + ω t (0: the paper's fixed ring). ``hunter_model`` ``"kinematic"``
+    replaces vessel and autopilot by ideal velocity tracking. ``slot_assignment``
+    ``"optimal"`` matches hunters to slots by least total travel. ``current``, ``limits``,
+    ``safety`` and ``sensing`` are off by default; with a safety radius, no two hunters may
+    start closer than it.
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid", arbitrary_types_allowed=True)
@@ -129,30 +202,17 @@ class Scenario:
     disturbance: Disturbance = field(default_factory=Disturbance)
     ring_phase: float = 0.0
     ring_rate: float = 0.0
-    hunter_model: Literal["dynamic", "kinematic"] = "dynamic"
+    hunter_model: HunterModel = "dynamic"
     settling: Settling = field(default_factory=Settling)
-    slot_assignment: Literal["index", "optimal"] = "index"
+    slot_assignment: SlotAssignment = "index"
     current: Current = field(default_factory=Current)
     limits: Limits = field(default_factory=Limits)
     safety: Safety = field(default_factory=Safety)
     sensing: Sensing = field(default_factory=Sensing)
 
     def __post_init__(self) -> None:
-        if isinstance(self.gains, str):
-            object.__setattr__(self, "gains", gains_preset(self.gains))
-        object.__setattr__(self, "hunters", tuple(self.hunters))
-        check_positive("dt", self.dt)
-        check_positive("t_final", self.t_final)
-        n = round(self.t_final / self.dt)
-        if n < 1 or abs(n * self.dt - self.t_final) > 1e-9 * max(1.0, self.t_final):
-            raise ConfigError(
-                f"t_final ({self.t_final!r}) must be a whole number of steps dt ({self.dt!r})"
-            )
-        check_integer("record_every", self.record_every, 1)
-        check_finite("ring_phase", self.ring_phase)
-        check_finite("ring_rate", self.ring_rate)
-        if not self.hunters:
-            raise ConfigError("hunters: at least one hunter is required, got 0")
+        self._check_types()
+        self._check_time_grid()
         given = [h.alpha_d is not None for h in self.hunters]
         if any(given) and not all(given):
             missing = [i for i, g in enumerate(given) if not g]
@@ -165,6 +225,11 @@ class Scenario:
                 self.sensing.every(self.dt)
             except ConfigError as exc:
                 raise ConfigError(str(exc)) from None
+            if self.sensing.period > self.t_final:
+                raise ConfigError(
+                    f"sensing.period ({self.sensing.period!r} s) is longer than the run "
+                    f"(t_final = {self.t_final!r} s)"
+                )
         if self.hunter_model == "kinematic" and (self.limits.active or self.current.active):
             raise ConfigError(
                 "hunter_model: 'kinematic' (ideal tracking) has no actuators or hull to drift; "
@@ -177,6 +242,83 @@ class Scenario:
                     f"hunters[{i}] starts on the invader (x={h.x!r}, y={h.y!r}, distance "
                     f"{dist:.3g} m): its bearing to the invader is undefined"
                 )
+        if self.safety.active:
+            self._check_separation()
+
+    def _check_types(self) -> None:
+        """Every field of the right type (the Python API gets no pydantic), normalised."""
+        set_checked(self, "name", check_str("name", self.name))
+        set_checked(self, "description", check_str("description", self.description))
+        if isinstance(self.gains, str):
+            set_checked(self, "gains", gains_preset(self.gains))
+        for name, kind in _PART_TYPES.items():
+            check_instance(name, getattr(self, name), kind)
+        hunters = self.hunters
+        if isinstance(hunters, Hunter) or not isinstance(hunters, tuple | list):
+            raise ConfigError(
+                f"hunters must be a tuple of Hunter, got {type(hunters).__name__} {hunters!r}",
+                field="hunters",
+            )
+        for i, h in enumerate(hunters):
+            check_instance(f"hunters[{i}]", h, Hunter)
+        set_checked(self, "hunters", tuple(hunters))
+        if not self.hunters:
+            raise ConfigError("hunters: at least one hunter is required, got 0")
+        set_checked(
+            self, "ring_phase", check_finite("ring_phase", self.ring_phase, MAX_ANGLE, "rad")
+        )
+        set_checked(self, "ring_rate", check_finite("ring_rate", self.ring_rate))
+        check_choice("hunter_model", self.hunter_model, get_args(HunterModel))
+        check_choice("slot_assignment", self.slot_assignment, get_args(SlotAssignment))
+
+    def _check_time_grid(self) -> None:
+        """dt, t_final a whole number of steps, at most MAX_STEPS; record_every in range."""
+        set_checked(self, "dt", check_positive("dt", self.dt))
+        set_checked(self, "t_final", check_positive("t_final", self.t_final))
+        ratio = self.t_final / self.dt  # may overflow to inf (t_final = 1e300, dt = 1e-300)
+        if not ratio <= MAX_STEPS:
+            n = self.n_hunters
+            seconds = ratio * n / ENGINE_THROUGHPUT
+            need = f"about {_duration(seconds)}" if math.isfinite(seconds) else "forever"
+            raise ConfigError(
+                f"t_final / dt = {self.t_final!r} / {self.dt!r} = {ratio:.3g} steps, more than "
+                f"the maximum of {MAX_STEPS:,} (usvhunt.scenario.MAX_STEPS): at the engine's "
+                f"~{ENGINE_THROUGHPUT:.2g} vehicle-steps/s, {n} hunter{'s' * (n != 1)} would "
+                f"need {need}; use a larger dt or a shorter t_final"
+            )
+        n = round(ratio)
+        if n < 1 or abs(n * self.dt - self.t_final) > 1e-9 * max(1.0, self.t_final):
+            raise ConfigError(
+                f"t_final ({self.t_final!r}) must be a whole number of steps dt ({self.dt!r})"
+            )
+        every = check_integer("record_every", self.record_every, 1, n)
+        set_checked(self, "record_every", every)
+
+    def _check_separation(self) -> None:
+        """No two hunters start closer than the safety radius (the barrier starts violated)."""
+        radius = self.safety.radius
+        xy = np.array([[h.x, h.y] for h in self.hunters])
+        if len(xy) < 2:
+            return
+        # Imported here: scipy.spatial costs ~0.1 s at start-up, needed only with a filter.
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(xy).query_pairs(radius, output_type="ndarray")
+        if pairs.size == 0:
+            return
+        dist = np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T)
+        close = dist < radius
+        if not close.any():
+            return
+        k = int(np.argmin(np.where(close, dist, np.inf)))
+        i, j = sorted(int(v) for v in pairs[k])
+        more = int(close.sum()) - 1
+        also = f" ({more} more pair(s) too close)" if more else ""
+        raise ConfigError(
+            f"hunters[{i}] and hunters[{j}] start {dist[k]:.3g} m apart, closer than the "
+            f"safety radius {radius!r} m{also}: the barrier filter cannot start violated; "
+            f"move them apart or reduce safety.radius"
+        )
 
     @property
     def n_steps(self) -> int:
@@ -273,6 +415,8 @@ _UNION_TAGS = {
     "velocity": {"constant", "sinusoidal", "function", "evasive"},
     "gains": {"table", "preset"},
 }
+#: The invader velocity kinds a file can give (``function`` needs Python code).
+_FILE_VELOCITY_KINDS = ("constant", "sinusoidal", "evasive")
 
 
 def _format_loc(loc: tuple) -> str:
@@ -284,29 +428,132 @@ def _format_loc(loc: tuple) -> str:
             continue  # pydantic's discriminated-union tag, not a key the user wrote
         else:
             out += f".{part}" if out else str(part)
-    return out or "scenario"
+    return out
+
+
+#: The class behind each union tag pydantic puts into an error location.
+_TAG_CLASSES: dict[str, type] = {
+    "constant": ConstantVelocity,
+    "sinusoidal": SinusoidalVelocity,
+    "function": FunctionVelocity,
+    "evasive": EvasiveMotion,
+    "table": Gains,
+}
+
+
+def _class_at(loc: tuple) -> type | None:
+    """The dataclass whose keys the last element of ``loc`` is among (None if unknown)."""
+    cls: type | None = Scenario
+    for i, part in enumerate(loc[:-1]):
+        if isinstance(part, int):
+            continue
+        if i > 0 and part in _UNION_TAGS.get(loc[i - 1], ()):
+            cls = _TAG_CLASSES.get(part)
+        elif cls is Scenario and part == "hunters":
+            cls = Hunter
+        elif cls is not None:
+            spec = {f.name: f for f in fields(cls)}.get(part)
+            if spec is None:
+                return None
+            default = spec.default if spec.default_factory is MISSING else spec.default_factory()
+            cls = type(default) if is_dataclass(default) else None
+    return cls
+
+
+def _suggest(loc: tuple) -> str:
+    """``"; did you mean 'alpha_d'?"`` for a misspelt key, else ``""``."""
+    cls = _class_at(loc)
+    if cls is None or not loc or not isinstance(loc[-1], str):
+        return ""
+    close = difflib.get_close_matches(loc[-1], [f.name for f in fields(cls)], n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _format_error(err: dict) -> str:
+    """One line per pydantic error: ``path: what is wrong (got value)``."""
     where = _format_loc(tuple(err["loc"]))
     kind = err["type"]
+    got = err.get("input")
     if kind in ("unexpected_keyword_argument", "extra_forbidden"):
-        return f"{where}: unknown key (value {err.get('input')!r})"
+        return f"{where}: unknown key (value {_short(got)}){_suggest(tuple(err['loc']))}"
     if kind in ("missing_argument", "missing"):
         return f"{where}: required key is missing"
+    if kind == "union_tag_not_found":
+        return f"{where}.kind: required key is missing; choose one of {_FILE_VELOCITY_KINDS}"
+    if kind == "union_tag_invalid":
+        tag = err.get("ctx", {}).get("tag")
+        return f"{where}.kind: unknown kind {tag!r}; choose one of {_FILE_VELOCITY_KINDS}"
     msg = err["msg"].removeprefix("Value error, ")
     if kind == "value_error":
+        exc = err.get("ctx", {}).get("error")
+        if not where:
+            return msg
+        if isinstance(exc, ConfigError) and exc.field and msg.startswith(exc.field):
+            return f"{where}.{msg}"  # "hunters[1].l_d must be > 0, got 0.0"
         return f"{where}: {msg}"
-    return f"{where}: {msg} (got {err.get('input')!r})"
+    return f"{where or 'scenario'}: {msg} (got {_short(got)})"
+
+
+def _plain(value: Any, where: str) -> Any:
+    """``value`` as JSON-ready data (numpy scalars → Python), or ConfigError naming ``where``.
+
+    TOML also has dates and times; no scenario field takes one.
+    """
+    if isinstance(value, dict):
+        out = {}
+        for key, item in value.items():
+            if not isinstance(key, str):
+                raise ConfigError(f"{where or 'scenario'}: key {key!r} is not a string")
+            out[key] = _plain(item, f"{where}.{key}" if where else key)
+        return out
+    if isinstance(value, list | tuple):
+        return [_plain(item, f"{where}[{i}]") for i, item in enumerate(value)]
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, datetime.date | datetime.time):
+        raise ConfigError(f"{where}: a date/time is not a valid value here (got {value!r})")
+    raise ConfigError(
+        f"{where}: expected a number, string, boolean, table or array, "
+        f"got {type(value).__name__} {_short(value)}"
+    )
 
 
 def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Scenario:
-    """Validate a plain dict (as read from TOML) into a :class:`Scenario`.
+    """Validate a plain dict (as read from TOML) into a :class:`Scenario`, strictly.
 
-    Raises :class:`ConfigError` listing every problem, each with its field path.
+    Strict means: a float field takes an int or a float, never a bool or a string; an int
+    field takes only an int; a bool field only a bool; a Literal only one of its strings.
+    The dict is validated as JSON (pydantic's strict JSON mode accepts tables for
+    dataclasses and arrays for tuples, which its strict Python mode does not); inf and NaN
+    pass through JSON and are refused by the dataclasses' own checks. Raises
+    :class:`ConfigError` listing every problem, each with its field path.
     """
     try:
-        return _ADAPTER.validate_python(data)
+        if not isinstance(data, dict):
+            raise ConfigError(f"expected a table of scenario keys, got {_short(data)}")
+        invader = data.get("invader")
+        velocity = invader.get("velocity") if isinstance(invader, dict) else None
+        if isinstance(velocity, dict) and velocity.get("kind") == "function":
+            raise ConfigError(
+                "invader.velocity.kind: 'function' needs a Python callable and cannot be "
+                f"given in a file; choose one of {_FILE_VELOCITY_KINDS}"
+            )
+        try:
+            text = json.dumps(_plain(data, ""), allow_nan=True)
+        except RecursionError:
+            raise ConfigError("arrays or tables nested too deeply") from None
+        return _ADAPTER.validate_json(text, strict=True)
     except pydantic.ValidationError as exc:
         lines = [_format_error(e) for e in exc.errors()]
         raise ConfigError(f"{source}: invalid scenario\n  " + "\n  ".join(lines)) from None
@@ -315,16 +562,35 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file."""
+    """Read and validate a scenario TOML file (UTF-8, at most :data:`MAX_FILE_BYTES`).
+
+    Every way of failing to read it (missing, a directory, no permission, too large, not
+    UTF-8, not TOML) is a one-line :class:`ConfigError` naming the path.
+    """
     path = Path(path)
-    if not path.is_file():
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a directory, not a scenario file")
+    if not path.exists():
         raise ConfigError(f"scenario file not found: {str(path)!r}")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        with path.open("rb") as handle:
+            raw = handle.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the scenario file: {exc.strerror or exc}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ConfigError(f"{path}: larger than {MAX_FILE_BYTES // 2**20} MiB, not a scenario file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{path}: not a UTF-8 text file (byte {raw[exc.start]:#04x} at offset {exc.start})"
+        ) from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not a UTF-8 text file: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: arrays or tables nested too deeply") from None
     return scenario_from_dict(data, source=str(path))
 
 
@@ -337,7 +603,10 @@ def _drop_none(obj: Any) -> Any:
 
 
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
-    """The scenario as plain data (TOML-ready: no None values, gains by preset name)."""
+    """The scenario as plain data (TOML-ready: no None values, gains by preset name).
+
+    Every field is present (defaults included); :func:`scenario_from_dict` reads it back.
+    """
     if isinstance(scenario.invader.velocity, FunctionVelocity):
         raise ConfigError(
             "invader.velocity: a FunctionVelocity (Python callable) cannot be written to TOML"
@@ -348,13 +617,146 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     return data
 
 
+# --- TOML writing ----------------------------------------------------------------------
+
+#: Optional parts left out of :func:`scenario_to_toml` when switched off and at their
+#: defaults (they then load back equal); each is named in the file's header comment.
+_OPTIONAL_PARTS = ("disturbance", "current", "limits", "safety", "sensing")
+#: Hunter fields left out when exactly +0.0: a start at rest.
+_REST_FIELDS = ("u", "v", "r")
+#: Fields in radians, by (table, key): written with a trailing comment in degrees.
+_ANGLES = {
+    ("", "ring_phase"),
+    ("hunters", "psi"),
+    ("hunters", "alpha_d"),
+    ("invader", "heading"),
+    ("invader.velocity", "phx"),
+    ("invader.velocity", "phy"),
+    ("current", "phase"),
+    ("settling", "bearing"),
+}
+#: Units of the other fields, by table: written as a trailing comment.
+_UNITS = {
+    "": {"dt": "s", "t_final": "s", "ring_rate": "rad/s"},
+    "invader": {"x": "m", "y": "m"},
+    "invader.velocity": {
+        **dict.fromkeys(("vx", "vy", "ax", "ay", "max_speed"), "m/s"),
+        **dict.fromkeys(("wx", "wy"), "rad/s"),
+    },
+    "gains": {"k": "1/s"},
+    "gains.model": {"k_u": "1/s", "omega": "rad/s"},
+    "vessel": {
+        **dict.fromkeys(("m11", "m22"), "kg"),
+        "m33": "kg m^2",
+        **dict.fromkeys(("d11", "d22"), "kg/s"),
+        "d33": "kg m^2/s",
+    },
+    "disturbance": {
+        **dict.fromkeys(("u", "v"), "m/s^2"),
+        "r": "rad/s^2",
+        "psi": "rad/s",
+        **dict.fromkeys(("omega_min", "omega_max"), "rad/s"),
+    },
+    "settling": {"distance": "m", "hold": "s"},
+    "current": {**dict.fromkeys(("vx", "vy", "ax", "ay"), "m/s"), "omega": "rad/s"},
+    "limits": {"tau1": "N", "tau3": "N m"},
+    "safety": {"radius": "m", "gamma": "1/s"},
+    "sensing": {"period": "s", "noise": "m", "process_noise": "m^2/s^3"},
+}
+
+
+def _is_off(scenario: Scenario, name: str) -> bool:
+    part = getattr(scenario, name)
+    return part == type(part)()
+
+
+def _toml_scalar(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)  # shortest text that reads back to the same double (or int)
+    if isinstance(value, str):
+        return tomli_w.dumps({"v": value}).partition(" = ")[2].rstrip("\n")
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_scalar(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as a TOML value")
+
+
+def _toml_line(table: str, key: str, value: Any) -> str:
+    """``key = value``, with the value in degrees or its unit as a trailing comment."""
+    text = f"{key} = {_toml_scalar(value)}"
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        return text
+    if (table, key) in _ANGLES:
+        return f"{text}  # {math.degrees(value):.2f} deg"
+    unit = _UNITS.get(table, {}).get(key)
+    return f"{text}  # {unit}" if unit else text
+
+
+def _toml_table(lines: list[str], header: str, table: dict[str, Any], array: bool) -> None:
+    """Append ``table`` under ``header``: its keys, then its sub-tables; no empty headers."""
+    scalars = {k: v for k, v in table.items() if not isinstance(v, dict) and not _is_rows(v)}
+    tables = {k: v for k, v in table.items() if isinstance(v, dict) or _is_rows(v)}
+    if scalars or array:
+        lines.append("")
+        lines.append(f"[[{header}]]" if array else f"[{header}]")
+        lines.extend(_toml_line(header, k, v) for k, v in scalars.items())
+    for key, value in tables.items():
+        _toml_value_table(lines, f"{header}.{key}", value)
+
+
+def _is_rows(value: Any) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
+
+
+def _toml_value_table(lines: list[str], header: str, value: Any) -> None:
+    if _is_rows(value):
+        for row in value:
+            _toml_table(lines, header, row, array=True)
+    else:
+        _toml_table(lines, header, value, array=False)
+
+
+def _hunter_rows(scenario: Scenario) -> list[dict[str, Any]]:
+    rows = []
+    for h in scenario.hunters:
+        row = _drop_none(asdict(h))
+        for name in _REST_FIELDS:
+            if row[name] == 0.0 and math.copysign(1.0, row[name]) > 0:
+                del row[name]
+        rows.append(row)
+    return rows
+
+
 def scenario_to_toml(scenario: Scenario) -> str:
-    """TOML text that :func:`load_scenario` reads back to an equal scenario."""
+    """A readable TOML text that :func:`load_scenario` reads back to an equal scenario.
+
+    Top-level keys first, then one ``[[hunters]]`` table per hunter and the parts as
+    tables. Angles carry a trailing comment in degrees and times, distances and limits
+    their unit. Left out, because they load back to the same values: optional parts that
+    are off and at their defaults (named in the header comment), hunters' zero initial
+    velocities, and a table with no keys of its own (TOML needs no empty parent headers).
+    Floats are written as Python's shortest round-trip repr, so every value reads back to
+    the same double.
+    """
     data = scenario_to_dict(scenario)
-    # Scalars first, then tables, so the file reads top-down like the docs describe it.
-    scalars = {k: v for k, v in data.items() if not isinstance(v, dict | list)}
-    tables = {k: v for k, v in data.items() if isinstance(v, dict | list)}
-    return tomli_w.dumps({**scalars, **tables})
+    off = [name for name in _OPTIONAL_PARTS if _is_off(scenario, name)]
+    for name in off:
+        del data[name]
+    data["hunters"] = _hunter_rows(scenario)
+    lines = [
+        f"# usvhunt scenario {scenario.name!r}: SI units, angles in rad (degrees in comments).",
+    ]
+    if off:
+        lines.append(f"# Off (defaults, not written): {', '.join(off)}.")
+    lines.append("")
+    for key, value in data.items():
+        if not isinstance(value, dict) and not _is_rows(value):
+            lines.append(_toml_line("", key, value))
+    for key, value in data.items():
+        if isinstance(value, dict) or _is_rows(value):
+            _toml_value_table(lines, key, value)
+    return "\n".join(lines) + "\n"
 
 
 # --------------------------------------------------------------------------------------

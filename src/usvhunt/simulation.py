@@ -15,8 +15,11 @@ the plotted scales (tests compare with scipy's solve_ivp at tight tolerance).
 from __future__ import annotations
 
 import json
+import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from time import perf_counter
 from typing import Any
 
 import numba
@@ -25,8 +28,20 @@ import numpy as np
 from . import engine
 from .engine import Kernel, KernelConfig, build_kernel
 from .errors import ConfigError, SimulationDiverged
-from .estimation import initial_estimate
-from .layout import INVADER_RECORD, INVADER_SIGNALS, SIGNALS, STATE, STATS, STATUS
+from .estimation import ESTIMATE, initial_estimate
+from .layout import (
+    ENV,
+    GAINS,
+    INVADER_RECORD,
+    INVADER_SIGNALS,
+    LIMITS,
+    SENSE,
+    SIGNALS,
+    STATE,
+    STATS,
+    STATUS,
+    TOL,
+)
 from .output import atomic_path
 from .scenario import Scenario, scenario_to_toml
 
@@ -131,9 +146,11 @@ def stack_arrays(parts: Sequence[BatchArrays]) -> BatchArrays:
 class BatchOutput:
     """What :func:`run_batch` returns: final arrays, records and per-run bookkeeping.
 
-    ``time`` (R,), ``hunters`` (R, B, N, 8), ``invader`` (R, B, 5), ``signals``
-    (R, B, N, 7); ``final`` the integrated :class:`BatchArrays`; ``stats`` (B, 3) and
-    ``status`` (B, 4) as described in :mod:`usvhunt.engine`.
+    ``time`` (R,) [s], ``hunters`` (R, B, N, 8), ``invader`` (R, B, 5), ``signals``
+    (R, B, N, 7); ``final`` the integrated :class:`BatchArrays`; ``stats`` (B, 5) and
+    ``status`` (B, 6) in the :data:`~usvhunt.layout.STATS` and
+    :data:`~usvhunt.layout.STATUS` layouts; ``dt`` [s]; ``n_steps`` the absolute step
+    count reached.
     """
 
     time: np.ndarray
@@ -155,6 +172,266 @@ def record_steps(n_steps: int, record_every: int) -> np.ndarray:
     return steps
 
 
+def _n_records(n_steps: int, record_every: int) -> int:
+    """``record_steps(n_steps, record_every).size`` without building the array."""
+    return n_steps // record_every + 1 + (1 if n_steps % record_every else 0)
+
+
+# --- the size of a run, refused up front when it cannot be done ---------------------
+
+#: Bytes of one recorded sample per scenario and hunter (8 states + 7 signals, float64),
+#: plus the invader's 5 recorded values per scenario (:data:`RECORD_BYTES_PER_RUN`).
+RECORD_BYTES_PER_HUNTER = 8 * (len(STATE) + len(SIGNALS))
+RECORD_BYTES_PER_RUN = 8 * len(INVADER_RECORD)
+#: The largest share of the available memory the records of one call may take.
+RECORD_MEMORY_FRACTION = 0.5
+#: The throughput :func:`check_run_size` assumes for its time estimate: hunter-steps per
+#: second per worker thread. A deliberately low figure: on one 2020s x86 core the
+#: per-scenario kernel does 6–10·10⁶ hunter-steps/s on the paper's configuration and
+#: about 2·10⁶ on the slowest built-in (``ring-12``, whose safety filter costs N² per
+#: hunter; ``usvhunt bench`` measures a machine).
+THROUGHPUT_HUNTER_STEPS = 1.0e6
+#: The longest run (estimated at :data:`THROUGHPUT_HUNTER_STEPS`) that is attempted [s]:
+#: one day. Longer runs are refused with their estimate; split them, or raise this
+#: constant deliberately.
+MAX_RUN_SECONDS = 86_400.0
+
+
+@dataclass(frozen=True)
+class RunSize:
+    """What :func:`check_run_size` estimated: record memory [bytes] and run time [s]."""
+
+    records: int
+    record_bytes: int
+    available_bytes: int
+    seconds: float
+
+
+def available_memory() -> int:
+    """Memory available to a new allocation [bytes] (psutil, else ``os.sysconf``)."""
+    try:
+        import psutil
+
+        return int(psutil.virtual_memory().available)
+    except (ImportError, OSError):  # pragma: no cover - psutil comes with dask.distributed
+        try:
+            return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        except (ValueError, OSError, AttributeError):
+            return 2**63 - 1  # unknown: do not refuse for memory
+
+
+def _human_seconds(seconds: float) -> str:
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.3g} s"
+
+
+def check_run_size(
+    *, batch: int, hunters: int, n_steps: int, record_every: int | None, workers: int = 1
+) -> RunSize:
+    """Refuse, before anything is allocated, a run that cannot fit in memory or time.
+
+    ``batch`` scenarios of ``hunters`` hunters for ``n_steps`` steps, recorded every
+    ``record_every``-th step (None: the first and the last sample only), on ``workers``
+    threads or processes. Raises :class:`~usvhunt.errors.ConfigError` when the records
+    ((R, B, N, 15) + (R, B, 5) float64) would take more than
+    :data:`RECORD_MEMORY_FRACTION` of :func:`available_memory`, or when the run would
+    take longer than :data:`MAX_RUN_SECONDS` at :data:`THROUGHPUT_HUNTER_STEPS` per
+    worker; the message gives the GiB or the time needed. Returns the estimate.
+    """
+    _check_int("batch", batch, 1)
+    _check_int("hunters", hunters, 1)
+    _check_int("n_steps", n_steps, 0)
+    _check_int("workers", workers, 1)
+    if record_every is not None:
+        _check_int("record_every", record_every, 1)
+    every = max(int(n_steps), 1) if record_every is None else int(record_every)
+    records = _n_records(int(n_steps), every)
+    per_sample = int(batch) * (int(hunters) * RECORD_BYTES_PER_HUNTER + RECORD_BYTES_PER_RUN)
+    need = records * per_sample
+    available = available_memory()
+    if need > RECORD_MEMORY_FRACTION * available:
+        raise ConfigError(
+            f"run too large: its records need {need / 2**30:.3g} GiB ({records} samples of "
+            f"{batch} run(s) x {hunters} hunter(s)), more than {RECORD_MEMORY_FRACTION:g} of "
+            f"the {available / 2**30:.3g} GiB of memory available; record less often "
+            f"(record_every = {record_every!r}) or run fewer steps (n_steps = {n_steps})"
+        )
+    seconds = float(batch) * float(hunters) * float(n_steps)
+    seconds /= THROUGHPUT_HUNTER_STEPS * int(workers)
+    if seconds > MAX_RUN_SECONDS:
+        raise ConfigError(
+            f"run too long: {n_steps} step(s) x {batch} run(s) x {hunters} hunter(s) would "
+            f"take about {_human_seconds(seconds)} at {THROUGHPUT_HUNTER_STEPS:.0e} "
+            f"hunter-steps/s per worker ({workers} worker(s)), more than the "
+            f"{_human_seconds(MAX_RUN_SECONDS)} a run may take; use fewer steps (a larger dt "
+            f"or a shorter t_final) or fewer runs"
+        )
+    return RunSize(records, need, available, seconds)
+
+
+# --- argument checks before anything reaches a compiled kernel -----------------------
+
+
+def _check_int(name: str, value: Any, minimum: int, maximum: int | None = None) -> None:
+    """Raise ConfigError unless ``value`` is an integer (not a bool) in [minimum, maximum]."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum or (maximum is not None and value > maximum):
+        bound = f"in [{minimum}, {maximum}]" if maximum is not None else f">= {minimum}"
+        raise ConfigError(f"{name} must be an integer {bound}, got {value!r}")
+
+
+def _check_real(name: str, value: Any, *, positive: bool = False) -> float:
+    """Raise ConfigError unless ``value`` is a finite real number (> 0 if ``positive``)."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
+        raise ConfigError(f"{name} must be a number, got {value!r}")
+    if isinstance(value, complex | np.complexfloating) or not math.isfinite(value):
+        raise ConfigError(f"{name} must be a finite real number, got {value!r}")
+    if positive and value <= 0:
+        raise ConfigError(f"{name} must be > 0, got {value!r}")
+    return float(value)
+
+
+def _check_bool(name: str, value: Any, *, optional: bool = False) -> None:
+    if optional and value is None:
+        return
+    if not isinstance(value, bool | np.bool_):
+        raise ConfigError(f"{name} must be true or false, got {value!r}")
+
+
+#: The shape of every :class:`BatchArrays` field: ints are fixed sizes, letters sizes
+#: shared across fields (B scenarios, N hunters) or free (P, M, K).
+_SHAPES = {
+    "hunters": ("B", "N", len(STATE)), "invader": ("B", len(STATE)), "vessel": ("B", 6),
+    "slots": ("B", "N", 2), "law": ("B", 2), "gains": ("B", len(GAINS)),
+    "invader_par": ("B", "P"), "disturbance": ("B", "N", 4, "M", 3),
+    "inputs": ("B", "N", engine.N_INPUTS), "env": ("B", len(ENV)),
+    "estimate": ("B", len(ESTIMATE)), "noise": ("B", "K", 2),
+}  # fmt: skip
+#: Fields that must hold finite numbers (``env`` but for its actuator limits, +inf when
+#: off; ``invader_par`` too, but for its heading column, which is NaN when the heading
+#: follows the course; ``estimate`` is NaN before the first fix).
+_FINITE = ("hunters", "invader", "vessel", "slots", "law", "gains", "disturbance", "inputs",
+           "env", "noise")  # fmt: skip
+
+
+def _first_bad(name: str, a: np.ndarray, bad: np.ndarray) -> ConfigError:
+    idx = tuple(int(i) for i in np.argwhere(bad)[0])
+    return ConfigError(f"{name}[{', '.join(map(str, idx))}] must be finite, got {float(a[idx])!r}")
+
+
+def check_arrays(config: KernelConfig, arrays: Any, *, values: bool = True) -> tuple[int, int]:
+    """Check ``arrays`` against the kernel layout of ``config``; returns (B, N).
+
+    Every field must be a C-contiguous, writeable float64 ``numpy.ndarray`` of the shape
+    in :mod:`usvhunt.engine` (B ≥ 1 scenarios, N ≥ 1 hunters shared by all fields), and
+    ``invader_par`` at least as long as the invader model's row. With ``values``, the
+    entries are checked too: finite (see ``_FINITE``), a sampled invader's step h > 0, a
+    Kalman filter's ``sense_every`` a whole number ≥ 1. Raises ConfigError naming the
+    field and the value.
+    """
+    if not isinstance(arrays, BatchArrays):
+        raise ConfigError(f"arrays must be a BatchArrays, got {type(arrays).__name__}")
+    sizes: dict[str, int] = {}
+    for name, shape in _SHAPES.items():
+        a = getattr(arrays, name)
+        if not isinstance(a, np.ndarray):
+            raise ConfigError(f"{name} must be a numpy array, got {type(a).__name__}")
+        if a.dtype != np.float64:
+            raise ConfigError(f"{name} must have dtype float64, got {a.dtype}")
+        want = "(" + ", ".join(map(str, shape)) + ")"
+        if a.ndim != len(shape):
+            raise ConfigError(f"{name} must have shape {want}, got {a.shape}")
+        for axis, (size, got) in enumerate(zip(shape, a.shape, strict=True)):
+            if isinstance(size, int):
+                ok = got == size
+            else:
+                ok = sizes.setdefault(size, got) == got
+            if not ok:
+                raise ConfigError(
+                    f"{name} must have shape {want}, got {a.shape} (axis {axis}; B = "
+                    f"{sizes.get('B')} scenarios and N = {sizes.get('N')} hunters from hunters)"
+                )
+        if not a.flags.c_contiguous or not a.flags.writeable:
+            raise ConfigError(f"{name} must be a C-contiguous, writeable array")
+    b, n = sizes["B"], sizes["N"]
+    if b < 1 or n < 1:
+        raise ConfigError(f"arrays must hold at least one scenario and one hunter, got {b}, {n}")
+    model = config.invader_model
+    p = arrays.invader_par
+    if p.shape[1] < engine.MIN_INVADER_PARAMS[model]:
+        raise ConfigError(
+            f"invader_par must have at least {engine.MIN_INVADER_PARAMS[model]} columns for "
+            f"the {model!r} invader, got {p.shape[1]}"
+        )
+    if config.disturbance == "multisine" and arrays.disturbance.shape[3] < 1:
+        raise ConfigError("disturbance must have at least one component (M >= 1)")
+    if not values:
+        return b, n
+    for name in _FINITE:
+        a = getattr(arrays, name)
+        bad = ~np.isfinite(a)
+        if name == "env":  # no actuator limit is +inf
+            bad[:, LIMITS : LIMITS + 2] &= ~(a[:, LIMITS : LIMITS + 2] == np.inf)
+        if bad.any():
+            raise _first_bad(name, a, bad)
+    bad = ~np.isfinite(p)
+    bad[:, 0] &= ~np.isnan(p[:, 0])
+    if bad.any():
+        raise _first_bad("invader_par", p, bad)
+    if model == "sampled" and not (p[:, 1] > 0).all():
+        k = int(np.argmin(p[:, 1] > 0))
+        raise ConfigError(f"invader_par[{k}, 1] (the sampling step) must be > 0, got {p[k, 1]!r}")
+    if config.sensing == "kalman":
+        every = arrays.env[:, SENSE]
+        bad = (every < 1) | (every != np.round(every)) | (every > engine.MAX_STEP)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ConfigError(
+                f"env[{k}, {SENSE}] (sense_every) must be a whole number >= 1, got {every[k]!r}"
+            )
+    return b, n
+
+
+def _check_reach(config: KernelConfig, arrays: BatchArrays, dt: float, last: int) -> None:
+    """The per-step tables must reach step ``last``: sampled velocities, sensing noise."""
+    if config.invader_model == "sampled":
+        samples = (arrays.invader_par.shape[1] - 2) // 2
+        if samples < 2 * last + 1:
+            raise ConfigError(
+                f"invader_par: the sampled invader velocity covers {samples} half-steps, "
+                f"the run needs {2 * last + 1} (t = {last * dt:g} s)"
+            )
+    if config.sensing == "kalman":
+        fixes = last // arrays.env[:, SENSE].astype(np.int64) + 1
+        if arrays.noise.shape[1] < fixes.max():
+            raise ConfigError(
+                f"noise: {arrays.noise.shape[1]} position fixes drawn, the run needs "
+                f"{int(fixes.max())} (t = {last * dt:g} s)"
+            )
+
+
+def _check_tol(tol: Any) -> np.ndarray:
+    """``tol`` as the kernel's (3,) row: distance [m], bearing [rad], hold [s]."""
+    if isinstance(tol, str | bytes) or not hasattr(tol, "__len__") or len(tol) not in (2, 3):
+        raise ConfigError(f"tol must be (distance, bearing[, hold]), got {tol!r}")
+    names = ("tol distance", "tol bearing", "tol hold")
+    values = [_check_real(nm, v) for nm, v in zip(names, tol, strict=False)]
+    if values[0] <= 0 or values[1] <= 0 or (len(values) > 2 and values[2] < 0):
+        raise ConfigError(f"tol must be (distance > 0, bearing > 0[, hold >= 0]), got {tol!r}")
+    return np.array([values[0], values[1], values[2] if len(values) > 2 else 0.0])
+
+
+#: Pieces: :meth:`BatchStepper.advance` runs the compiled loop in calls of about this
+#: many seconds, so that Python sees a Ctrl-C (KeyboardInterrupt) between two of them,
+#: within a fraction of a second; the results do not depend on the split.
+PIECE_SECONDS = 0.05
+#: Hunter-steps (B·N·steps) of the first piece of a call, before any timing is known.
+PIECE_START_WORK = 100_000
+
+
 #: The smallest batch for which :meth:`BatchStepper.advance` picks the lane kernel by
 #: itself: below it, the per-scenario kernel is faster (``docs/performance.md``).
 LANES_MIN = 16
@@ -166,6 +443,7 @@ def use_lanes(kernel: Kernel, batch: int, lanes: bool | None) -> bool:
     ``lanes`` True or False asks for one kernel; None picks the lane kernel where the
     configuration has one and ``batch`` ≥ :data:`LANES_MIN`.
     """
+    _check_bool("lanes", lanes, optional=True)
     has_lanes = kernel.run_lanes_serial is not None
     if lanes and not has_lanes:
         raise ConfigError(f"lanes: configuration {kernel.config.key!r} has no lane kernel")
@@ -178,8 +456,15 @@ class BatchStepper:
     Holds the integrated arrays (``work``), the absolute step count and the kernel's
     accumulating ``stats`` and ``status`` (layouts in :mod:`usvhunt.layout`). Change
     ``work.inputs`` between calls to drive the ``"forces"``/``"references"`` controls.
-    Each call evaluates its first step point again (the last of the previous call), so
-    the saturated-step count includes each boundary twice; nothing else is affected.
+    However a run is split into :meth:`advance` calls (and each call into compiled
+    pieces), its states, records, metrics and status are the same to the bit as in one
+    call: each step point is observed once, when it is first evaluated (so the point
+    where a call starts counts with the ``inputs`` of the call that ended on it), and a
+    scenario that failed stays stopped where it failed.
+
+    Every argument is checked before it reaches the kernel (:func:`check_arrays`,
+    ConfigError naming it). A call interrupted by an exception such as
+    KeyboardInterrupt leaves the stepper at an undefined step: it then refuses to go on.
     """
 
     def __init__(
@@ -190,17 +475,43 @@ class BatchStepper:
         dt: float,
         tol: tuple[float, ...] = (0.1, 0.05, 0.0),
     ) -> None:
+        if not isinstance(config, KernelConfig):
+            raise ConfigError(f"config must be a KernelConfig, got {type(config).__name__}")
+        self.dt = _check_real("dt", dt, positive=True)
+        check_arrays(config, arrays)
+        tol_row = _check_tol(tol)
         self.kernel = build_kernel(config)
         self.work = arrays.copy()
-        self.dt = float(dt)
         self.step = 0
         b = self.work.batch
         self.stats = np.zeros((b, len(STATS)))
         self.stats[:, 0] = np.inf
         self.status = np.zeros((b, len(STATUS)), dtype=np.int64)
         self.status[:, 3:] = -1
-        hold = tol[2] if len(tol) > 2 else 0.0
-        self.tol = np.array([tol[0], tol[1], round(hold / dt)], dtype=float)
+        hold_steps = round(tol_row[2] / self.dt)
+        if hold_steps > engine.MAX_STEP:
+            raise ConfigError(f"tol hold ({tol_row[2]!r} s) is beyond any run at dt = {dt!r}")
+        self.tol = np.array([tol_row[0], tol_row[1], hold_steps], dtype=float)
+        self._observed = False  # whether the point at self.step has been observed
+        self._broken = False
+
+    def _check_state(self) -> None:
+        """The stepper's own buffers: a user may have replaced or reshaped them."""
+        check_arrays(self.kernel.config, self.work, values=False)
+        b = self.work.hunters.shape[0]
+        for name, a, shape, dtype in (
+            ("stats", self.stats, (b, len(STATS)), np.float64),
+            ("status", self.status, (b, len(STATUS)), np.int64),
+            ("tol", self.tol, (len(TOL),), np.float64),
+        ):
+            if not isinstance(a, np.ndarray) or a.shape != shape or a.dtype != dtype:
+                raise ConfigError(f"BatchStepper.{name} must be a {dtype.__name__} {shape} array")
+            if not a.flags.c_contiguous or not a.flags.writeable:
+                raise ConfigError(f"BatchStepper.{name} must be C-contiguous and writeable")
+        bad = ~np.isfinite(self.work.inputs)
+        if bad.any():
+            raise _first_bad("inputs", self.work.inputs, bad)
+        _check_int("BatchStepper.step", self.step, 0, engine.MAX_STEP)
 
     def advance(
         self,
@@ -210,39 +521,85 @@ class BatchStepper:
         parallel: bool = False,
         threads: int | None = None,
         lanes: bool | None = None,
+        piece_steps: int | None = None,
     ) -> BatchOutput:
         """Integrate ``n_steps`` more steps; record every ``record_every``-th (None: ends).
 
         ``lanes`` picks the lane kernel (hunters vectorised across scenarios, the same
         results to the bit); None uses it where the configuration has one and the batch
-        has at least :data:`LANES_MIN` scenarios.
+        has at least :data:`LANES_MIN` scenarios. ``parallel`` spreads the scenarios over
+        ``threads`` numba threads (None: all). The compiled loop runs in pieces of about
+        :data:`PIECE_SECONDS` each, so that a KeyboardInterrupt stops the call within a
+        fraction of a second; ``piece_steps`` fixes the steps per piece instead (the last
+        one shorter; ``n_steps`` makes it one compiled call, which Ctrl-C cannot stop).
+        The split changes no result.
         """
+        if self._broken:
+            raise ConfigError(
+                "BatchStepper: an earlier advance() was interrupted, its state is undefined; "
+                "start a new BatchStepper"
+            )
+        _check_int("n_steps", n_steps, 0, engine.MAX_STEP - self.step)
+        if record_every is not None:
+            _check_int("record_every", record_every, 1)
+        _check_bool("parallel", parallel)
+        if threads is not None:
+            _check_int("threads", threads, 1, numba.config.NUMBA_NUM_THREADS)
+        if piece_steps is not None:
+            _check_int("piece_steps", piece_steps, 1)
+        self._check_state()
         w = self.work
         b, n = w.hunters.shape[:2]
-        every = max(n_steps if record_every is None else record_every, 1)
-        time = (self.step + record_steps(n_steps, every)) * self.dt
+        n_steps = int(n_steps)
+        every = max(n_steps, 1) if record_every is None else int(record_every)
+        _check_reach(self.kernel.config, w, self.dt, self.step + n_steps)
+        check_run_size(batch=b, hunters=n, n_steps=n_steps, record_every=every)
+        k = self.kernel
+        lanes = use_lanes(k, b, lanes)
+        if parallel:
+            run = k.run_lanes_parallel if lanes else k.run_parallel
+        else:
+            run = k.run_lanes_serial if lanes else k.run_serial
+        start = self.step
+        time = (start + record_steps(n_steps, every)) * self.dt
         r = time.size
         rec_h = np.full((r, b, n, len(STATE)), np.nan)
         rec_p = np.full((r, b, len(INVADER_RECORD)), np.nan)
         rec_s = np.full((r, b, n, len(SIGNALS)), np.nan)
-        args = (
+        head = (
             w.hunters, w.invader, w.vessel, w.slots, w.law, w.gains, w.invader_par,
             w.disturbance, w.inputs, w.env, w.estimate, w.noise,
-            self.step, int(n_steps), self.dt, int(every), self.tol,
-            rec_h, rec_p, rec_s, self.stats, self.status,
         )  # fmt: skip
-        k = self.kernel
-        lanes = use_lanes(k, b, lanes)
-        if parallel:
-            previous = numba.get_num_threads()
-            numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
-            try:
-                (k.run_lanes_parallel if lanes else k.run_parallel)(*args)
-            finally:
+        tail = (rec_h, rec_p, rec_s, self.stats, self.status)
+        fixed = piece_steps is not None
+        piece = int(piece_steps) if fixed else max(1, PIECE_START_WORK // (b * n))
+        previous = numba.get_num_threads()
+        try:
+            if parallel:
+                numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
+            done = 0
+            while True:
+                m = min(piece, n_steps - done)
+                observe_first = 0 if self._observed else 1
+                t0 = perf_counter()
+                run(
+                    *head, self.step, m, self.dt, start, every, start + n_steps,
+                    observe_first, self.tol, *tail,
+                )  # fmt: skip
+                elapsed = perf_counter() - t0
+                self.step += m
+                self._observed = True
+                done += m
+                if done >= n_steps:
+                    break
+                if not fixed:  # aim the next piece at PIECE_SECONDS, at most 4x longer
+                    piece = int(max(1, min(4 * m, m * PIECE_SECONDS / max(elapsed, 1e-6))))
+        except BaseException:
+            self._broken = True
+            raise
+        finally:
+            if parallel:
                 numba.set_num_threads(previous)
-        else:
-            (k.run_lanes_serial if lanes else k.run_serial)(*args)
-        self.step += int(n_steps)
         return BatchOutput(
             time, rec_h, rec_p, rec_s, w, self.stats, self.status, self.dt, self.step
         )
@@ -259,18 +616,31 @@ def run_batch(
     parallel: bool = False,
     threads: int | None = None,
     lanes: bool | None = None,
+    piece_steps: int | None = None,
 ) -> BatchOutput:
     """Integrate B scenarios with the kernel for ``config`` from t = 0 (``arrays`` untouched).
 
     ``record_every=None`` records only the first and the last sample (metrics only, no
     trajectories kept). ``parallel`` spreads scenarios over ``threads`` numba threads.
     ``tol`` is (max|e_l| [m], max|e_α| [rad]) and optionally the capture hold [s] (0).
-    ``lanes``: see :meth:`BatchStepper.advance`.
+    ``lanes`` and ``piece_steps``: see :meth:`BatchStepper.advance`. Every argument is
+    checked first (ConfigError naming it), and a run too large for memory or time is
+    refused (:func:`check_run_size`) before anything is allocated.
     """
+    if not isinstance(arrays, BatchArrays):
+        raise ConfigError(f"arrays must be a BatchArrays, got {type(arrays).__name__}")
+    _check_int("n_steps", n_steps, 0, engine.MAX_STEP)
+    if record_every is not None:
+        _check_int("record_every", record_every, 1)
+    if isinstance(arrays.hunters, np.ndarray) and arrays.hunters.ndim == 3:
+        b, n = arrays.hunters.shape[:2]
+        check_run_size(batch=max(b, 1), hunters=max(n, 1), n_steps=n_steps,
+                       record_every=record_every)  # fmt: skip
     stepper = BatchStepper(config, arrays, dt=dt, tol=tol)
     return stepper.advance(
-        n_steps, record_every=record_every, parallel=parallel, threads=threads, lanes=lanes
-    )
+        n_steps, record_every=record_every, parallel=parallel, threads=threads, lanes=lanes,
+        piece_steps=piece_steps,
+    )  # fmt: skip
 
 
 def failure_reason(status_row: np.ndarray, dt: float) -> str | None:
@@ -379,8 +749,15 @@ class SimulationResult:
             ds.to_netcdf(tmp)
 
     def to_csv(self, path) -> None:
-        """Write a long table (one row per time and vehicle), whole or not at all."""
-        frame = self.to_xarray().to_dataframe().reset_index()
+        """Write a long table (one row per time and vehicle), whole or not at all.
+
+        Column headers carry the units, e.g. ``time [s]``, ``x [m]``, ``tau3 [N m]``,
+        ``invader_vx [m/s]`` (``vehicle`` is the hunter index).
+        """
+        ds = self.to_xarray()
+        frame = ds.to_dataframe().reset_index()
+        units = {name: ds[name].attrs.get("units", "") for name in frame.columns}
+        frame.columns = [f"{c} [{units[c]}]" if units[c] else c for c in frame.columns]
         with atomic_path(path) as tmp:
             frame.to_csv(tmp, index=False)
 
@@ -420,13 +797,26 @@ def _scenario_text(scenario: Scenario) -> str:
         return f"# not representable as TOML: {exc}"
 
 
-def simulate(scenario: Scenario, *, record_every: int | None = None) -> SimulationResult:
+def simulate(
+    scenario: Scenario, *, record_every: int | None = None, piece_steps: int | None = None
+) -> SimulationResult:
     """Run one scenario with fixed-step RK4 and record every ``record_every``-th step.
 
-    ``record_every`` defaults to the scenario's. Raises :class:`SimulationDiverged` naming
-    the time and the vehicle if the run becomes non-finite or a hunter lands on the invader.
+    ``record_every`` (an integer ≥ 1) defaults to the scenario's; ``piece_steps`` fixes
+    the steps per compiled call (:meth:`BatchStepper.advance`; no effect on the result).
+    A run too large for memory or time is refused first (:func:`check_run_size`,
+    ConfigError). Ctrl-C stops the run within a fraction of a second (KeyboardInterrupt).
+    Raises :class:`SimulationDiverged` naming the time and the vehicle (``"invader"`` for
+    the invader) if the run becomes non-finite or runaway (:mod:`usvhunt.engine`'s
+    divergence screen) or a hunter lands on the invader.
     """
+    if not isinstance(scenario, Scenario):
+        raise ConfigError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     every = scenario.record_every if record_every is None else record_every
+    _check_int("record_every", every, 1)
+    check_run_size(
+        batch=1, hunters=scenario.n_hunters, n_steps=scenario.n_steps, record_every=every
+    )
     out = run_batch(
         scenario.kernel_config(),
         scenario_arrays(scenario),
@@ -434,6 +824,7 @@ def simulate(scenario: Scenario, *, record_every: int | None = None) -> Simulati
         n_steps=scenario.n_steps,
         record_every=every,
         tol=(scenario.settling.distance, scenario.settling.bearing, scenario.settling.hold),
+        piece_steps=piece_steps,
     )
     reason = failure_reason(out.status[0], scenario.dt)
     if reason is not None:

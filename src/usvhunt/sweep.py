@@ -36,19 +36,23 @@ from __future__ import annotations
 
 import concurrent.futures
 import copy
+import fcntl
+import hashlib
 import json
 import math
 import os
 import re
+import tempfile
 import tomllib
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import pydantic
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .errors import ConfigError, check_integer
 from .output import atomic_path, write_json
@@ -58,12 +62,28 @@ if TYPE_CHECKING:
     import pandas as pd
     import pyarrow as pa
 
-#: Version of the manifest / table layout written by this module.
-FORMAT = 1
+#: Version of the manifest / table layout written by this module (2: fingerprinted chunks).
+FORMAT = 2
 #: Name of the manifest file in a sweep directory.
 MANIFEST = "sweep.json"
+#: Name of the lock file in a sweep directory (held with flock while a process works there).
+LOCK = ".sweep.lock"
+#: Parquet schema metadata key holding the sweep fingerprint of a chunk.
+FINGERPRINT_KEY = "usvhunt.sweep.fingerprint"
 #: Seconds to wait for an existing Dask scheduler (``scheduler=``) to answer.
 CONNECT_TIMEOUT = 10.0
+#: Seconds to wait for the Dask client and LocalCluster to close.
+CLOSE_TIMEOUT = 5.0
+#: Most LocalCluster worker processes per core accepted.
+MAX_WORKERS_PER_CORE = 4
+#: Size estimate of one table row [bytes per run and per (1 + hunters)], and how many copies
+#: of the table exist when it is gathered (pyarrow chunks, concatenation, pandas).
+ROW_BYTES, TABLE_COPIES = 160, 3
+#: Conservative throughput [vehicle-steps/s per core] for the time estimate of a sweep
+#: (docs/performance.md measures 3.5e6 to 4e6 per core).
+STEPS_PER_CORE_SECOND = 2.0e6
+#: Longest estimated compute time [s] accepted (a year): beyond it, split the sweep.
+MAX_SECONDS = 365.25 * 86400.0
 #: Prefix of the parameter columns of ``runs.parquet`` (``param.gains.k``).
 PARAM_PREFIX = "param."
 #: Default radii [m] of the initial-pose disc around the invader's start.
@@ -75,7 +95,9 @@ DEFAULT_R_MIN, DEFAULT_R_MAX = 1.0, 10.0
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # strict: a number is a number and a boolean a boolean (TOML `true` is not 1, "3" not 3);
+    # an integer is still accepted where a float is expected.
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 #: A finite float (pydantic rejects inf and nan and names the field).
@@ -107,25 +129,34 @@ class Normal(_Model):
 Value = bool | int | float | str
 
 
+def _value_kind(value: Any) -> str:
+    """``"number"`` (int or float), ``"boolean"`` or ``"string"``: what a list may not mix."""
+    kind = _column_kind(value)
+    return {"int": "number", "float": "number", "bool": "boolean"}.get(kind, kind)
+
+
 def _check_values(values: list) -> list:
+    """The values of a ``choice`` or ``grid``: one kind, finite; mixed int/float → floats."""
     if not values:
         raise ValueError("values must not be empty")
-    kinds = {_column_kind(v) for v in values}
+    kinds = {_value_kind(v) for v in values}
     if len(kinds) > 1:
-        raise ValueError(f"values must be all numbers or all strings, got {values!r}")
+        raise ValueError(f"values must be all numbers, all booleans or all strings, got {values!r}")
     for v in values:
         if isinstance(v, float) and not math.isfinite(v):
             raise ValueError(f"values must be finite, got {v!r}")
+    if {_column_kind(v) for v in values} == {"int", "float"}:
+        return [float(v) for v in values]  # [1, 0.5] are numbers of one float field
     return values
 
 
 class _ValueList(_Model):
     values: list[Value]
 
-    @model_validator(mode="after")
-    def _values(self) -> _ValueList:
-        _check_values(self.values)
-        return self
+    @field_validator("values")
+    @classmethod
+    def _values(cls, values: list) -> list:
+        return _check_values(values)
 
 
 class Choice(_ValueList):
@@ -231,6 +262,8 @@ def spec_from_dict(data: dict[str, Any], *, source: str = "sweep spec") -> Sweep
                 lines.append(f"{where}: unknown key (value {err.get('input')!r})")
             elif err["type"] == "missing":
                 lines.append(f"{where}: required key is missing")
+            elif err["type"] == "value_error" and repr(err.get("input")) in msg:
+                lines.append(f"{where}: {msg}")  # the message already shows the value
             else:
                 lines.append(f"{where}: {msg} (got {err.get('input')!r})")
         raise ConfigError(f"{source}: invalid sweep spec\n  " + "\n  ".join(lines)) from None
@@ -271,6 +304,27 @@ def spec_for_scenario(
     """The spec of a sweep without a spec file: ``scenario`` with the default initial poses."""
     spec = spec_from_dict({"base": str(scenario), "runs": runs, "seed": seed}, source="sweep")
     return spec, base_scenario_data(scenario)
+
+
+def with_choices(
+    spec: SweepSpec, *, gains: str | None = None, autopilot: str | None = None
+) -> SweepSpec:
+    """``spec`` with the command line's ``--gains`` preset and ``--autopilot`` kind.
+
+    They become fixed overrides and win over the spec's: ``gains`` replaces its
+    ``overrides.gains`` (its ``gains.*`` keys still apply on top of the preset) and
+    ``autopilot`` sets ``autopilot.kind`` after its overrides.
+    """
+    overrides = dict(spec.overrides)
+    if gains is not None:
+        overrides.pop("gains", None)
+        overrides = {"gains": gains, **overrides}
+    if autopilot is not None:
+        if autopilot not in ("pid", "model"):
+            raise ConfigError(f"autopilot: unknown kind {autopilot!r}; choose 'pid' or 'model'")
+        overrides.pop("autopilot.kind", None)
+        overrides["autopilot.kind"] = autopilot
+    return spec_from_dict({**spec.model_dump(), "overrides": overrides})
 
 
 def base_scenario_data(name_or_path: str | Path) -> dict[str, Any]:
@@ -359,6 +413,11 @@ def _merge(base: dict, override: dict, prefix: str = "") -> None:
             raise ConfigError(f"overrides[{path!r}]: no scenario field {path!r} (known: {known})")
         if isinstance(value, dict) and isinstance(base[key], dict) and "kind" not in value:
             _merge(base[key], value, path)
+        elif path == "gains" and isinstance(value, str):
+            # A preset name, expanded at once so that later "gains.*" keys can change it.
+            from .autopilot import gains_preset
+
+            base[key] = asdict(gains_preset(value))
         else:
             base[key] = copy.deepcopy(value)
 
@@ -441,9 +500,21 @@ class SweepPlan:
                     f"(the fewest hunters is {n_min})"
                 )
         _check_overlaps(list(params), _override_paths(spec.overrides))
+        # The base with the fixed overrides must be a valid scenario: otherwise every run
+        # would be "invalid" and the sweep a waste (refused before anything runs).
+        fixed = self._base_overridden
+        problem = _scenario_problem(fixed)
+        if problem is not None:
+            raise ConfigError(
+                f"sweep: the base scenario {fixed.get('name')!r} with the spec's [overrides] "
+                f"is not valid: {problem}"
+            )
         # Probe run 0: every path must resolve. Without random draws its scenario must also
         # be valid (with draws, an invalid sample is a row with status "invalid").
         _, data = self.sample(0)
+        for path, p in params.items():
+            if path != "n_hunters":
+                _check_parameter_values(fixed, path, p)
         problem = _scenario_problem(data)
         deterministic = spec.initial.kind == "none" and all(
             isinstance(p, Grid) for p in params.values()
@@ -498,7 +569,11 @@ class SweepPlan:
             ]
         n = len(data["hunters"])
         for path, p in params.items():
-            if path == "n_hunters" or isinstance(p, Grid):
+            if path == "n_hunters":
+                continue
+            if isinstance(p, Grid):
+                if _is_per_hunter(path):  # a grid value is given to every hunter
+                    values[path] = [values[path]] * n
                 continue
             values[path] = _draw(p, rng, n if _is_per_hunter(path) else None)
         poses = None
@@ -564,12 +639,75 @@ def _draw(p: Parameter, rng: np.random.Generator, n: int | None) -> Any:
     return [float(x) for x in v] if n is not None else float(v)
 
 
+def _one_line(message: str) -> str:
+    """A multi-line scenario error (a heading, then one indented line per field) on one line."""
+    lines = [line.strip() for line in message.splitlines() if line.strip()]
+    if len(lines) > 1 and lines[0].endswith("invalid scenario"):
+        lines = lines[1:]
+    return "; ".join(lines).removeprefix("scenario: ")
+
+
 def _scenario_problem(data: dict[str, Any]) -> str | None:
+    """The validation message of scenario ``data`` on one line, or None when it is valid."""
     try:
-        scenario_from_dict(data, source="run")
+        scenario_from_dict(data, source="scenario")
     except ConfigError as exc:
-        return str(exc)
+        return _one_line(str(exc))
     return None
+
+
+def _base_value(data: dict[str, Any], path: str) -> Any:
+    """The value at ``path`` in scenario data (the first item for ``[*]``), or None."""
+    node: Any = data
+    for key in _parse_path(path):
+        if key == "*":
+            key = 0
+        if isinstance(key, int):
+            if not isinstance(node, list) or not 0 <= key < len(node):
+                return None
+        elif not isinstance(node, dict) or key not in node:
+            return None
+        node = node[key]
+    return node
+
+
+_SCALAR_KIND = {bool: "boolean", int: "number", float: "number", str: "string"}
+
+
+def _check_parameter_values(fixed: dict[str, Any], path: str, p: Parameter) -> None:
+    """Refuse a parameter whose values cannot fit its field, before anything runs.
+
+    The kind of every value (number, boolean, string) must be that of the base's field
+    (``values = [true]`` for the gain ``k`` is refused, not run as k = 1), and a ``choice``
+    or ``grid`` value that alone, on the base with the fixed overrides, makes an invalid
+    scenario is refused (every run that takes it would be invalid). Drawn values that fall
+    outside a field's range are per-run ``"invalid"`` rows instead.
+    """
+    current = _base_value(fixed, path)
+    want = _SCALAR_KIND.get(type(current))  # None: a table, a list or unset (no kind check)
+    where = f"parameters[{path!r}]"
+    if isinstance(p, Uniform | Normal):
+        if want is not None and want != "number":
+            raise ConfigError(
+                f"{where}: dist = {p.dist!r} draws numbers, but the field holds a {want} "
+                f"({current!r}) in the base"
+            )
+        return
+    for v in p.values:
+        if want is not None and _value_kind(v) != want:
+            raise ConfigError(
+                f"{where}: value {v!r} is a {_value_kind(v)}, but the field holds a {want} "
+                f"({current!r}) in the base"
+            )
+    for v in p.values:
+        data = copy.deepcopy(fixed)
+        n = len(data["hunters"])
+        _set_path(data, path, [v] * n if _is_per_hunter(path) else v)
+        problem = _scenario_problem(data)
+        if problem is not None:
+            raise ConfigError(
+                f"{where}: value {v!r} makes every run that takes it invalid: {problem}"
+            )
 
 
 # --------------------------------------------------------------------------------------
@@ -657,16 +795,17 @@ def run_chunk(plan: SweepPlan, start: int, stop: int, threads: int = 1) -> pa.Ta
             sc.n_steps,
             sc.settling.distance,
             sc.settling.bearing,
+            sc.settling.hold,
         )
         groups.setdefault(key, []).append((run, arrays))
-    for (config, _, dt, n_steps, tol_l, tol_a), members in groups.items():
+    for (config, _, dt, n_steps, tol_l, tol_a, hold), members in groups.items():
         out = run_batch(
             config,
             stack_arrays([a for _, a in members]),
             dt=dt,
             n_steps=n_steps,
             record_every=None,
-            tol=(tol_l, tol_a),
+            tol=(tol_l, tol_a, hold),
             parallel=threads > 1,
             threads=threads,
         )
@@ -678,7 +817,9 @@ def run_chunk(plan: SweepPlan, start: int, stop: int, threads: int = 1) -> pa.Ta
                 continue
             # One run at a time, so numpy's kernels see the same shapes whatever the chunking.
             final = final_metrics(out.hunters[-1, b], out.signals[-1, b], out.invader[-1, b])
-            settle = settling_time(int(out.status[b, 3]), dt, n_steps)
+            # The one definition `usvhunt run` uses: the final interval in the band, held
+            # for at least settling.hold seconds.
+            settle = settling_time(int(out.status[b, 3]), dt, n_steps, hold=hold)
             row.update(
                 settled=settle is not None,
                 settling_time_s=settle,
@@ -704,7 +845,8 @@ class SweepResult:
     """What :func:`run_sweep` returns: where it wrote, the table, and what it computed.
 
     ``table`` is a pandas DataFrame of ``runs.parquet``; ``computed`` and ``skipped``
-    count chunks computed now and found finished on disk (resume).
+    count chunks computed now and found finished on disk (resume). ``files`` lists every
+    file written at the top of ``out`` (runs.parquet, summary.json, sweep.json, figures).
     """
 
     out: Path
@@ -713,6 +855,7 @@ class SweepResult:
     computed: int
     skipped: int
     figures: list[Path]
+    files: list[Path] = field(default_factory=list)
 
 
 def chunk_bounds(total: int, chunk_size: int) -> list[tuple[int, int]]:
@@ -735,15 +878,23 @@ def _cpu_count() -> int:
         return os.cpu_count() or 1
 
 
-def _write_chunk(out: Path, k: int, table) -> None:
+def _write_chunk(out: Path, k: int, table, fingerprint: str) -> None:
     import pyarrow.parquet as pq
 
+    table = table.replace_schema_metadata({FINGERPRINT_KEY: fingerprint})
     with atomic_path(_chunk_path(out, k)) as tmp:
         pq.write_table(table, tmp)
 
 
-def _finished_chunks(out: Path, bounds: Sequence[tuple[int, int]], schema) -> set[int]:
-    """Chunk indices whose file is complete (readable, right rows); temporaries removed."""
+def _finished_chunks(
+    out: Path, bounds: Sequence[tuple[int, int]], schema, fingerprint: str
+) -> set[int]:
+    """Chunk indices whose file is complete (readable, right rows); temporaries removed.
+
+    Call with the sweep's lock held (the temporaries may otherwise be another process's
+    chunk being written). A chunk of another sweep (its fingerprint differs from
+    ``fingerprint``) is refused with :class:`ConfigError`, never merged.
+    """
     import pyarrow.parquet as pq
 
     done = set()
@@ -761,6 +912,13 @@ def _finished_chunks(out: Path, bounds: Sequence[tuple[int, int]], schema) -> se
         except Exception:  # a damaged file is recomputed
             path.unlink(missing_ok=True)
             continue
+        theirs = (t.schema.metadata or {}).get(FINGERPRINT_KEY.encode(), b"").decode()
+        if theirs != fingerprint:
+            what = f"fingerprint {theirs[:12]}…" if theirs else "no sweep fingerprint"
+            raise ConfigError(
+                f"{path}: this chunk is not from this sweep ({what}, the sweep's is "
+                f"{fingerprint[:12]}…); it is not merged: remove it and resume again"
+            )
         if t.schema.equals(schema) and t.num_rows == stop - start:
             done.add(k)
         else:
@@ -782,6 +940,39 @@ class _Inline:
         pass
 
 
+def _probe_scheduler(address: str, timeout: float) -> None:
+    """Refuse ``address`` unless a Dask scheduler answers there within ``timeout`` [s].
+
+    ``distributed.Client`` can wait forever on a server that accepts the connection and
+    says nothing; this asks for the server's identity with a hard deadline first.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity() -> Any:
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout + 1.0)
+        try:
+            await comm.write({"op": "identity"})
+            return await asyncio.wait_for(comm.read(), timeout)
+        finally:
+            comm.abort()
+
+    where = f"--scheduler {address!r}"
+    try:
+        answer = asyncio.run(asyncio.wait_for(identity(), 2.0 * timeout + 1.0))
+    except TimeoutError:
+        raise ConfigError(f"{where}: no Dask scheduler answered within {timeout:g} s") from None
+    except Exception as exc:  # refused, unreachable, malformed address, not Dask's protocol
+        text = str(exc) or type(exc).__name__
+        raise ConfigError(f"{where}: cannot connect: {text}") from None
+    kind = answer.get("type") if isinstance(answer, dict) else None
+    if kind != "Scheduler":
+        raise ConfigError(
+            f"{where}: the server there is not a Dask scheduler (it answered as {kind!r})"
+        )
+
+
 class _Dask:
     """Sends chunks to a Dask cluster through its ``concurrent.futures`` executor."""
 
@@ -791,7 +982,9 @@ class _Dask:
         from distributed import Client, LocalCluster
 
         self.cluster = None
+        self.client = None
         if scheduler is not None:
+            _probe_scheduler(scheduler, CONNECT_TIMEOUT)
             try:
                 self.client = Client(scheduler, timeout=CONNECT_TIMEOUT)
             except (OSError, TimeoutError, ValueError) as exc:
@@ -807,7 +1000,11 @@ class _Dask:
                 silence_logs=logging.ERROR,
                 env={"NUMBA_NUM_THREADS": str(max(1, threads)), "OMP_NUM_THREADS": "1"},
             )
-            self.client = Client(self.cluster)
+            try:
+                self.client = Client(self.cluster)
+            except BaseException:
+                self.cluster.close()
+                raise
         self.threads = threads
 
     def run(self, plan: SweepPlan, todo: list[tuple[int, int, int]]) -> Iterator[tuple]:
@@ -820,19 +1017,33 @@ class _Dask:
             for fut in concurrent.futures.as_completed(futures):
                 yield futures[fut], fut.result()
         finally:
-            for fut in futures:
-                fut.cancel()
+            # One call cancels all (not one round trip per future): an interrupt ends fast.
+            executor.shutdown(wait=False)
 
     def close(self) -> None:
-        self.client.close()
+        if self.client is not None:
+            self.client.close(timeout=CLOSE_TIMEOUT)
         if self.cluster is not None:
-            self.cluster.close()
+            self.cluster.close(timeout=CLOSE_TIMEOUT)
+
+
+def _runner(workers: int | None, scheduler: str | None, threads: int) -> _Inline | _Dask:
+    if workers == 0 and scheduler is None:
+        return _Inline(threads)
+    return _Dask(workers=workers, scheduler=scheduler, threads=threads)
+
+
+def _fingerprint(manifest: dict[str, Any]) -> str:
+    """SHA-256 of what fixes a sweep's table: format, spec, base scenario and chunking."""
+    keys = ("format", "spec", "base_scenario", "total_runs", "chunk_size")
+    text = json.dumps({k: manifest.get(k) for k in keys}, sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _manifest(plan: SweepPlan, chunk_size: int) -> dict[str, Any]:
     from . import __version__
 
-    return {
+    manifest = {
         "format": FORMAT,
         "usvhunt_version": __version__,
         "spec": plan.spec.model_dump(mode="json"),
@@ -840,6 +1051,175 @@ def _manifest(plan: SweepPlan, chunk_size: int) -> dict[str, Any]:
         "total_runs": plan.total_runs,
         "chunk_size": chunk_size,
     }
+    return {**manifest, "fingerprint": _fingerprint(manifest)}
+
+
+# --- checks made before anything is written ---------------------------------------------
+
+
+def _check_options(workers: int | None, scheduler: str | None, threads: int | None) -> int:
+    """Validate ``workers`` and ``threads``; return the numba threads per chunk to use."""
+    if workers is not None:
+        check_integer("workers", workers, 0)
+        limit = MAX_WORKERS_PER_CORE * _cpu_count()
+        if workers > limit:
+            raise ConfigError(
+                f"--workers {workers}: more than {limit} ({MAX_WORKERS_PER_CORE} per core on "
+                f"these {_cpu_count()} cores); each worker is a process running one chunk at "
+                "a time on one core"
+            )
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
+        raise ConfigError(
+            f"--scheduler must be an address such as tcp://HOST:PORT, got {scheduler!r}"
+        )
+    in_process = workers == 0 and scheduler is None
+    import numba
+
+    numba_max = int(numba.config.NUMBA_NUM_THREADS)
+    if threads is None:
+        return min(_cpu_count(), numba_max) if in_process else 1
+    check_integer("threads", threads, 1)
+    if in_process and threads > numba_max:
+        raise ConfigError(
+            f"--threads {threads}: more than the {numba_max} threads numba can start in this "
+            f"process (NUMBA_NUM_THREADS = {numba_max}; this machine has {_cpu_count()} cores)"
+        )
+    if not in_process and scheduler is None and threads > _cpu_count():
+        raise ConfigError(
+            f"--threads {threads}: more than the {_cpu_count()} cores of this machine"
+        )
+    return threads
+
+
+def _check_new_out(out: Path) -> None:
+    """Refuse ``out`` unless a new sweep can be written there (checked, nothing created)."""
+    where = f"--out {str(out)!r}"
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise ConfigError(f"{where}: exists and is not a directory")
+        if (out / MANIFEST).exists():
+            raise ConfigError(
+                f"{where} already holds a sweep; resume it with --resume {str(out)!r} "
+                "or choose another directory"
+            )
+        others = sorted(p.name for p in out.iterdir() if p.name != LOCK)
+        if others:
+            shown = ", ".join(others[:3]) + (", …" if len(others) > 3 else "")
+            raise ConfigError(
+                f"{where}: the directory is not empty ({shown}); a sweep needs an empty or "
+                "new directory"
+            )
+        probe_dir = out
+    else:
+        probe_dir = out.parent
+        while not (probe_dir.exists() or probe_dir.is_symlink()):
+            probe_dir = probe_dir.parent
+        if not probe_dir.is_dir():
+            raise ConfigError(f"{where}: cannot be created: {str(probe_dir)!r} is not a directory")
+    try:  # a real write (not os.access): root, read-only mounts and ACLs all answer truly
+        with tempfile.TemporaryFile(dir=probe_dir, prefix=".usvhunt-probe-"):
+            pass
+    except OSError as exc:
+        raise ConfigError(
+            f"{where}: cannot write in {str(probe_dir)!r}: {exc.strerror or exc}"
+        ) from None
+
+
+def _worst(plan: SweepPlan, path: str, largest: bool) -> float:
+    """The largest (or smallest) value ``path`` takes in any run (distributions: ±4σ)."""
+    value = float(plan._base_overridden[path])
+    p = plan.spec.parameters.get(path)
+    if isinstance(p, Uniform):
+        value = p.high if largest else p.low
+    elif isinstance(p, Normal):
+        value = p.mean + (4.0 if largest else -4.0) * p.std
+    elif isinstance(p, Choice | Grid):
+        numbers = [float(v) for v in p.values if _value_kind(v) == "number"]
+        value = (max if largest else min)(numbers, default=value)
+    return value
+
+
+def _format_bytes(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    raise AssertionError  # pragma: no cover
+
+
+def _format_seconds(s: float) -> str:
+    for unit, length in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
+        if s >= length:
+            return f"{s / length:.3g} {unit}"
+    return f"{s:.3g} s"
+
+
+def _check_size(plan: SweepPlan, chunk_size: int) -> None:
+    """Refuse a sweep this machine cannot finish: table memory, compute time, chunk size.
+
+    The table of all runs is gathered in memory at the end (pyarrow + pandas, about
+    ``TABLE_COPIES`` copies of ``ROW_BYTES`` per run and hunter); the compute time is
+    estimated at ``STEPS_PER_CORE_SECOND`` vehicle-steps/s per core (docs/performance.md).
+    """
+    total = plan.total_runs
+    hunters = len(plan._base_overridden["hunters"])
+    if "n_hunters" in plan.spec.parameters:
+        hunters = max(int(v) for v in plan.spec.parameters["n_hunters"].values)
+    t_final, dt = _worst(plan, "t_final", True), max(_worst(plan, "dt", False), 1e-300)
+    n_steps = max(1, math.ceil(t_final / dt - 1e-9))
+    from .simulation import check_run_size
+
+    # One chunk is one batch of the engine: its own memory and time limits apply to it.
+    check_run_size(batch=min(chunk_size, total), hunters=hunters, n_steps=n_steps,
+                   record_every=None)  # fmt: skip
+    need = total * ROW_BYTES * (1 + hunters) * TABLE_COPIES
+    have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    seconds = total * hunters * n_steps / (STEPS_PER_CORE_SECOND * _cpu_count())
+    cost = (
+        f"about {_format_bytes(need)} of memory to gather its table and "
+        f"{_format_seconds(seconds)} of computing here"
+    )
+    if need > have / 2:
+        raise ConfigError(
+            f"runs: {total} runs of {hunters} hunters × {n_steps} steps would need {cost}; "
+            f"this machine has {_format_bytes(have)} of memory: split the sweep"
+        )
+    if seconds > MAX_SECONDS:
+        raise ConfigError(
+            f"runs: {total} runs of {hunters} hunters × {n_steps} steps would need {cost} "
+            f"(more than {_format_seconds(MAX_SECONDS)}): split the sweep or shorten the runs"
+        )
+
+
+@contextmanager
+def _locked(out: Path) -> Iterator[None]:
+    """Hold an exclusive lock on the sweep directory ``out`` (flock on ``out/.sweep.lock``).
+
+    A second process gets :class:`ConfigError` at once ("in use by process PID") instead of
+    racing the first (deleting its temporary chunk, writing the same files). The lock goes
+    with the process, so a killed sweep never leaves a stale lock behind.
+    """
+    path = out / LOCK
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise ConfigError(
+            f"sweep {str(out)!r}: cannot open {LOCK}: {exc.strerror or exc}"
+        ) from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            raise ConfigError(
+                f"sweep {str(out)!r} is in use by process {pid}; wait for it to finish or "
+                "stop it, then resume"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def run_sweep(
@@ -854,7 +1234,7 @@ def run_sweep(
     progress: Callable[[int], None] | None = None,
     figures: bool = True,
 ) -> SweepResult:
-    """Run a sweep into the directory ``out`` (which must not already hold a sweep).
+    """Run a sweep into the directory ``out`` (new, or empty).
 
     ``workers``: None (default) a Dask ``LocalCluster`` with one single-threaded worker
     process per core; 0 in this process; N a LocalCluster of N workers. ``scheduler``
@@ -863,25 +1243,50 @@ def run_sweep(
     workers × threads never exceeds the cores). ``chunk_size``: runs per chunk (default:
     about four chunks per worker, at most 1000). ``progress(n)`` is called with the number
     of runs of each finished chunk.
+
+    Everything is checked before anything is written (the spec and its base, ``out``,
+    the options, the sweep's size, the scheduler or cluster): a failed start leaves no
+    ``sweep.json`` behind. Raises :class:`ConfigError`; ``KeyboardInterrupt`` passes through
+    once the cluster is closed, with the finished chunks kept for :func:`resume_sweep`.
     """
     out = Path(out)
-    if (out / MANIFEST).exists():
-        raise ConfigError(
-            f"--out {str(out)!r} already holds a sweep; resume it with --resume {str(out)!r} "
-            "or choose another directory"
-        )
+    _check_new_out(out)
     plan = SweepPlan(spec, base)
+    threads = _check_options(workers, scheduler, threads)
     parallelism = _cpu_count() if workers is None else max(1, workers)
     if chunk_size is None:
         chunk_size = _default_chunk_size(plan.total_runs, parallelism)
     check_integer("chunk_size", chunk_size, 1)
-    write_json(out / MANIFEST, _manifest(plan, chunk_size))
-    return _execute(
-        plan, out, chunk_size, workers, scheduler, threads, progress, figures, resumed=False
-    )
+    _check_size(plan, chunk_size)
+    manifest = _manifest(plan, chunk_size)
+    runner = _runner(workers, scheduler, threads)  # connects: a dead scheduler writes nothing
+    try:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(f"--out {str(out)!r}: cannot create: {exc.strerror or exc}") from None
+        with _locked(out):
+            _check_new_out(out)  # another process may have started a sweep here meanwhile
+            write_json(out / MANIFEST, manifest)
+            return _execute(plan, out, manifest, lambda: runner, progress, figures, resumed=False)
+    finally:
+        runner.close()
 
 
-def _read_manifest(out: Path) -> dict[str, Any]:
+class _ManifestModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+    format: int
+    usvhunt_version: str
+    fingerprint: str
+    spec: dict[str, Any]
+    base_scenario: dict[str, Any]
+    total_runs: int = Field(ge=1)
+    chunk_size: int = Field(ge=1)
+
+
+def _read_manifest(out: Path) -> tuple[dict[str, Any], SweepPlan]:
+    """The manifest of the sweep in ``out`` and its plan, every field checked."""
     path = out / MANIFEST
     if not path.is_file():
         raise ConfigError(f"--resume {str(out)!r}: no {MANIFEST} there (not a sweep directory)")
@@ -889,17 +1294,44 @@ def _read_manifest(out: Path) -> dict[str, Any]:
         manifest = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise ConfigError(f"{path}: unreadable manifest: {exc}") from None
+    if not isinstance(manifest, dict):
+        raise ConfigError(f"{path}: not a sweep manifest (a JSON object is expected)")
     if manifest.get("format") != FORMAT:
         raise ConfigError(
             f"{path}: format {manifest.get('format')!r} is not {FORMAT} (written by another "
-            "usvhunt version)"
+            "usvhunt version, or edited)"
         )
-    return manifest
+    try:
+        _ManifestModel.model_validate(manifest)
+    except pydantic.ValidationError as exc:
+        problems = "; ".join(
+            f"{_format_loc(tuple(e['loc']))}: {e['msg']} (got {e.get('input')!r})"[:200]
+            for e in exc.errors()
+        )
+        raise ConfigError(f"{path}: damaged manifest: {problems}") from None
+    if manifest["fingerprint"] != _fingerprint(manifest):
+        raise ConfigError(
+            f"{path}: the manifest was edited (its fingerprint does not match its content); "
+            "a sweep's spec cannot change once it runs: start a new sweep"
+        )
+    try:
+        spec = spec_from_dict(manifest["spec"], source=str(path))
+        plan = SweepPlan(spec, manifest["base_scenario"])
+    except ConfigError as exc:
+        raise ConfigError(_one_line(str(exc))) from None
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        raise ConfigError(f"{path}: damaged manifest: {type(exc).__name__}: {exc}") from None
+    if manifest["total_runs"] != plan.total_runs:
+        raise ConfigError(
+            f"{path}: damaged manifest: total_runs {manifest['total_runs']!r} is not the "
+            f"spec's {plan.total_runs}"
+        )
+    return manifest, plan
 
 
 def resume_total(out: str | Path) -> int:
     """Total number of runs of the sweep in ``out`` (from its manifest)."""
-    return int(_read_manifest(Path(out))["total_runs"])
+    return int(_read_manifest(Path(out))[0]["total_runs"])
 
 
 def resume_sweep(
@@ -914,49 +1346,49 @@ def resume_sweep(
     """Finish the sweep in ``out``: compute only the chunks not on disk, then write outputs.
 
     The spec, base scenario and chunking come from ``out/sweep.json``; the final table
-    equals that of an uninterrupted run.
+    equals that of an uninterrupted run. The directory is locked while this runs (a
+    second process gets :class:`ConfigError`), and a chunk file from another sweep is
+    refused, not merged.
     """
     out = Path(out)
-    manifest = _read_manifest(out)
-    spec = spec_from_dict(manifest["spec"], source=str(out / MANIFEST))
-    plan = SweepPlan(spec, manifest["base_scenario"])
-    chunk_size = int(manifest["chunk_size"])
-    return _execute(
-        plan, out, chunk_size, workers, scheduler, threads, progress, figures, resumed=True
-    )
+    manifest, plan = _read_manifest(out)
+    threads = _check_options(workers, scheduler, threads)
+    with _locked(out):
+        return _execute(
+            plan,
+            out,
+            manifest,
+            lambda: _runner(workers, scheduler, threads),
+            progress,
+            figures,
+            resumed=True,
+        )
 
 
-def _execute(
-    plan, out, chunk_size, workers, scheduler, threads, progress, figures, *, resumed
-) -> SweepResult:
+def _execute(plan, out, manifest, make_runner, progress, figures, *, resumed) -> SweepResult:
+    """Compute the missing chunks (with the runner ``make_runner()``), then write outputs."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    if workers is not None and (isinstance(workers, bool) or workers < 0):
-        raise ConfigError(f"workers must be >= 0, got {workers!r}")
-    if threads is not None and (isinstance(threads, bool) or threads < 1):
-        raise ConfigError(f"threads must be >= 1, got {threads!r}")
-    bounds = chunk_bounds(plan.total_runs, chunk_size)
+    fingerprint = manifest["fingerprint"]
+    bounds = chunk_bounds(plan.total_runs, manifest["chunk_size"])
     schema = table_schema(plan)
-    done = _finished_chunks(out, bounds, schema) if resumed else set()
+    done = _finished_chunks(out, bounds, schema, fingerprint) if resumed else set()
     if progress is not None and done:
         progress(sum(bounds[k][1] - bounds[k][0] for k in done))
     todo = [(k, s, e) for k, (s, e) in enumerate(bounds) if k not in done]
     computed = 0
     if todo:
-        in_process = workers == 0 and scheduler is None
-        if in_process:
-            runner: _Inline | _Dask = _Inline(threads or _cpu_count())
-        else:
-            runner = _Dask(workers=workers, scheduler=scheduler, threads=threads or 1)
+        runner = make_runner()
         try:
             for k, table in runner.run(plan, todo):
-                _write_chunk(out, k, table)
+                _write_chunk(out, k, table, fingerprint)
                 computed += 1
                 if progress is not None:
                     progress(table.num_rows)
         finally:
-            runner.close()
+            if resumed:  # run_sweep made its runner before writing anything, and closes it
+                runner.close()
     tables = [pq.read_table(_chunk_path(out, k)) for k in range(len(bounds))]
     table = pa.concat_tables(tables)
     with atomic_path(out / "runs.parquet") as tmp:
@@ -965,7 +1397,8 @@ def _execute(
     summary = summarize(frame, plan)
     write_json(out / "summary.json", summary)
     written = sweep_figures(frame, plan, out) if figures else []
-    return SweepResult(out, frame, summary, computed, len(done), written)
+    files = [out / "runs.parquet", out / "summary.json", out / MANIFEST, *written]
+    return SweepResult(out, frame, summary, computed, len(done), written, files)
 
 
 # --------------------------------------------------------------------------------------
@@ -1032,48 +1465,129 @@ def _scalar_parameters(plan: SweepPlan) -> list[str]:
     ]
 
 
+#: z of a two-sided 95 % normal interval.
+Z95 = 1.959963984540054
+
+
+def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval (95 % by default) of a success rate of ``k`` in ``n`` trials.
+
+    Unlike the normal approximation p ± z√(p(1−p)/n) it stays inside [0, 1] and does not
+    collapse to a point at k = 0 or k = n.
+    """
+    if n <= 0:
+        raise ConfigError(f"n must be >= 1, got {n!r}")
+    p = k / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+#: Units of hunter fields (the other tables' come from the scenario module's TOML comments).
+_HUNTER_UNITS = {"x": "m", "y": "m", "l_d": "m", "u": "m/s", "v": "m/s", "r": "rad/s"}
+
+
+def parameter_label(path: str) -> str:
+    """An axis label for parameter ``path``: the path and its unit (``gains.k [1/s]``)."""
+    from . import scenario as scenario_module
+
+    keys = [k for k in _parse_path(path) if isinstance(k, str) and k != "*"]
+    table, key = ".".join(keys[:-1]), keys[-1]
+    angles = getattr(scenario_module, "_ANGLES", set())
+    units = getattr(scenario_module, "_UNITS", {})
+    if path == "n_hunters":
+        return "number of hunters N"
+    if (table, key) in angles or (table == "hunters" and key in ("psi", "alpha_d")):
+        unit = "rad"
+    elif table == "hunters":
+        unit = _HUNTER_UNITS.get(key)
+    else:
+        unit = units.get(table, {}).get(key)
+    return f"{path} [{unit}]" if unit else path
+
+
+def _success_axes(ax, x, k: np.ndarray, n: np.ndarray, *, bars: bool) -> None:
+    """Success rate k/n at positions ``x`` with 95 % Wilson intervals and the counts."""
+    rate = k / n
+    lo, hi = np.array([wilson_interval(int(a), int(b)) for a, b in zip(k, n, strict=True)]).T
+    err = np.vstack([rate - lo, hi - rate])
+    if bars:
+        ax.bar(x, rate, color="tab:green", alpha=0.8, label="settled fraction")
+    else:
+        ax.plot(x, rate, "o-", color="tab:green", label="settled fraction")
+    ax.errorbar(x, rate, yerr=err, fmt="none", ecolor="black", capsize=4, lw=1,
+                label="95 % Wilson interval")  # fmt: skip
+    for xi, yi, a, b in zip(x, hi, k, n, strict=True):
+        ax.annotate(f"{int(a)}/{int(b)}", (xi, yi), textcoords="offset points", xytext=(0, 4),
+                    ha="center", va="bottom", fontsize=8)  # fmt: skip
+    ax.set_ylim(0.0, 1.12)
+    ax.set_ylabel("settled fraction of runs")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.22), ncol=2, frameon=False, fontsize=8)
+
+
 def sweep_figures(frame: pd.DataFrame, plan: SweepPlan, out: str | Path) -> list[Path]:
-    """Write ``settling_hist.png`` and one ``success_vs_<parameter>.png`` per scalar parameter."""
-    import matplotlib.pyplot as plt
+    """Write the figures of a sweep into ``out``; return the paths written.
+
+    ``settling_hist.png``: histogram of the settling times [s] of the settled runs (not
+    written when no run settled). ``success_vs_<parameter>.png`` for every scalar
+    parameter: the fraction of runs that settled, with the count k/n of every bar or bin
+    and its 95 % Wilson score interval (:func:`wilson_interval`); bars per value for at
+    most 12 distinct values (and for strings and booleans), else ten bins of equal count
+    (deciles of the drawn values).
+    """
+    from matplotlib.figure import Figure
 
     from .plots import save_figure
 
     out = Path(out)
     written = []
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ok = frame[(frame["status"] == "ok") & frame["settled"]]
-    settle = ok["settling_time_s"].to_numpy(dtype=float)
+    success = ((frame["status"] == "ok") & frame["settled"]).to_numpy()
+    settle = frame.loc[success, "settling_time_s"].to_numpy(dtype=float)
+    base = plan.base.get("name", "sweep")
     if settle.size:
-        ax.hist(settle, bins=min(50, max(5, int(math.sqrt(settle.size)))), color="tab:blue")
-    ax.set_xlabel("settling time [s]")
-    ax.set_ylabel("runs")
-    ax.set_title(f"{len(ok)} of {len(frame)} runs settled")
-    written.append(save_figure(fig, out / "settling_hist.png"))
+        fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+        ax = fig.subplots()
+        ax.hist(settle, bins=min(50, max(5, int(math.sqrt(settle.size)))), color="tab:blue",
+                edgecolor="white", linewidth=0.5)  # fmt: skip
+        median = float(np.median(settle))
+        ax.axvline(median, color="black", ls="--", lw=1, label=f"median {median:.1f} s")
+        ax.set_xlabel("settling time [s]")
+        ax.set_ylabel("runs")
+        ax.set_title(f"{base}: {settle.size} of {len(frame)} runs settled", fontsize=10)
+        ax.legend(frameon=False)
+        written.append(save_figure(fig, out / "settling_hist.png"))
     for name in _scalar_parameters(plan):
         col = frame[PARAM_PREFIX + name]
-        success = (frame["status"] == "ok") & frame["settled"]
-        fig, ax = plt.subplots(figsize=(6, 4))
-        values = col.dropna()
+        known = col.notna().to_numpy()
+        values = col[known]
+        if values.empty:
+            continue
+        fig = Figure(figsize=(6.4, 4.4), layout="constrained")
+        ax = fig.subplots()
         distinct = values.unique()
         if len(distinct) <= 12 or plan.parameter_columns()[name] in ("string", "bool"):
             labels = sorted(distinct, key=lambda v: (str(type(v)), v))
-            rates = [float(success[col == v].mean()) for v in labels]
-            ax.bar([str(v) for v in labels], rates, color="tab:green")
+            k = np.array([success[(col == v).to_numpy()].sum() for v in labels])
+            n = np.array([int((col == v).sum()) for v in labels])
+            x = np.arange(len(labels))
+            _success_axes(ax, x, k, n, bars=True)
+            ax.set_xticks(x, [f"{v:g}" if isinstance(v, float) else str(v) for v in labels])
         else:
-            edges = np.quantile(values.to_numpy(dtype=float), np.linspace(0, 1, 11))
-            edges = np.unique(edges)
-            which = np.clip(np.searchsorted(edges, col.to_numpy(dtype=float), "right") - 1, 0, None)
-            which = np.minimum(which, len(edges) - 2)
-            centres, rates = [], []
-            for j in range(len(edges) - 1):
-                sel = which == j
-                if sel.any():
-                    centres.append(0.5 * (edges[j] + edges[j + 1]))
-                    rates.append(float(success[sel].mean()))
-            ax.plot(centres, rates, "o-", color="tab:green")
-        ax.set_ylim(-0.02, 1.02)
-        ax.set_xlabel(name)
-        ax.set_ylabel("success rate (settled)")
+            v = values.to_numpy(dtype=float)
+            edges = np.unique(np.quantile(v, np.linspace(0, 1, 11)))
+            which = np.clip(np.searchsorted(edges, v, "right") - 1, 0, len(edges) - 2)
+            ok = success[known]
+            keep = [j for j in range(len(edges) - 1) if (which == j).any()]
+            centres = np.array([0.5 * (edges[j] + edges[j + 1]) for j in keep])
+            k = np.array([ok[which == j].sum() for j in keep])
+            n = np.array([(which == j).sum() for j in keep])
+            _success_axes(ax, centres, k, n, bars=False)
+            for edge in edges:
+                ax.axvline(edge, color="0.85", lw=0.6, zorder=0)
+        ax.set_xlabel(parameter_label(name))
+        ax.set_title(f"{base}: settled runs against {name} ({len(values)} runs)", fontsize=10)
         safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
         written.append(save_figure(fig, out / f"success_vs_{safe}.png"))
     return written

@@ -20,7 +20,7 @@ import numpy as np
 from pydantic import ConfigDict
 
 from ._jit import part
-from .errors import check_positive
+from .errors import check_positive, set_checked
 from .trig import sincos
 
 
@@ -42,7 +42,7 @@ class VesselParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            check_positive(f.name, getattr(self, f.name))
+            set_checked(self, f.name, check_positive(f.name, getattr(self, f.name)))
 
     def as_array(self) -> np.ndarray:
         """``[m11, m22, m33, d11, d22, d33]`` as the kernels take it."""

@@ -7,7 +7,10 @@
 - :class:`PaperController` — the paper's controller as a baseline policy.
 
 Both environments step the same compiled RK4 kernel as :func:`usvhunt.simulate`; spaces,
-action scaling and the reward are documented in :mod:`usvhunt.envs.core`.
+action scaling and the reward are documented in :mod:`usvhunt.envs.core`. ``step()`` or
+``render()`` before ``reset()``, and ``step()`` after the episode ended, raise
+:class:`EpisodeError` (a :class:`gymnasium.error.ResetNeeded`). ``render_mode="human"``
+opens a matplotlib window; in a headless process it warns once and shows nothing.
 
 Example::
 
@@ -25,7 +28,7 @@ from __future__ import annotations
 import gymnasium
 
 from .baseline import PaperController
-from .core import OBS_NAMES, EnvOptions, HuntingCore, RewardWeights
+from .core import OBS_NAMES, EnvOptions, EpisodeError, HuntingCore, RewardWeights
 from .gym_env import HuntingEnv
 from .parallel import HuntingParallelEnv
 
@@ -39,6 +42,7 @@ __all__ = [
     "ENV_ID",
     "OBS_NAMES",
     "EnvOptions",
+    "EpisodeError",
     "HuntingCore",
     "HuntingEnv",
     "HuntingParallelEnv",

@@ -60,14 +60,24 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 
 from .. import engine
-from ..errors import ConfigError, check_integer, check_nonnegative, check_positive
+from ..errors import ConfigError, UsvhuntError, check_integer, check_nonnegative, check_positive
 from ..geometry import wrap
 from ..scenario import Scenario, get_scenario
 from ..simulation import BatchStepper, scenario_arrays
 
 ActionMode = Literal["forces", "references"]
+
+
+class EpisodeError(ResetNeeded, UsvhuntError):
+    """An environment was used outside an episode (a :class:`gymnasium.error.ResetNeeded`).
+
+    Raised by ``step()`` or ``render()`` before ``reset()``, and by ``step()`` after the
+    episode terminated or was truncated.
+    """
+
 
 #: Names of the 17 observation entries of one hunter, in order.
 OBS_NAMES = (
@@ -261,6 +271,8 @@ class HuntingCore:
 
     def set_actions(self, actions: np.ndarray) -> np.ndarray:
         """Scale actions (N, 2) in [−1, 1] into the kernel's inputs; returns the clipped actions."""
+        if self.stepper is None:
+            raise EpisodeError("step: call reset() before step()")
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.n_hunters, 2):
             raise ConfigError(f"actions must have shape ({self.n_hunters}, 2), got {a.shape}")
@@ -277,12 +289,29 @@ class HuntingCore:
             inputs[:, 1] = self.hunters[:, 2] + a[:, 1] * np.pi
         return a
 
+    def require_episode(self, what: str) -> None:
+        """Raise :class:`EpisodeError` unless an episode is running (``what``: the call)."""
+        if self.stepper is None:
+            raise EpisodeError(f"{what}: call reset() before {what}()")
+        if self.failed:
+            raise EpisodeError(
+                f"{what}: the episode terminated at t = {self.time:g} s "
+                f"({self.info()['failure']}); call reset() to start a new one"
+            )
+        if self.done_steps:
+            raise EpisodeError(
+                f"{what}: the episode was truncated at t_final = {self.scenario.t_final:g} s; "
+                "call reset() to start a new one"
+            )
+
     def step(self, actions: np.ndarray) -> np.ndarray:
-        """Hold ``actions`` (N, 2) over one env step; returns each hunter's reward (N,)."""
+        """Hold ``actions`` (N, 2) over one env step; returns each hunter's reward (N,).
+
+        Raises :class:`EpisodeError` before :meth:`reset` and after the episode ended.
+        """
+        self.require_episode("step")
         self.set_actions(actions)
         n = min(self.options.substeps, self.scenario.n_steps - self.step_count)
-        if n <= 0:
-            raise ConfigError("step: the episode has ended (t_final reached); call reset")
         was_failed = self.failed
         self._run(n)
         self.history.append(self._positions())
@@ -305,6 +334,8 @@ class HuntingCore:
 
         The environments return float32; ``dtype=np.float64`` gives the unrounded values.
         """
+        if self._last is None:
+            raise EpisodeError("observations: call reset() first")
         h, p, s = self.hunters, self.invader, self.signals
         n = self.n_hunters
         pos, psi = h[:, :2], h[:, 2]
@@ -342,6 +373,8 @@ class HuntingCore:
         """The current scene as an RGB image, uint8 (size, size, 3); ``trail`` seconds of paths."""
         from ..animation import render_scene
 
+        if self.stepper is None:
+            raise EpisodeError("render: call reset() before render()")
         hist = np.asarray(self.history)
         keep = max(1, math.ceil(trail / self.dt_env))
         hist = hist[-keep - 1 :]

@@ -19,7 +19,7 @@ from pettingzoo import ParallelEnv
 from ..errors import ConfigError
 from ..scenario import Scenario
 from ._render import RENDER_MODES, RenderMixin
-from .core import N_OBS, OBS_HIGH, OBS_LOW, EnvOptions, HuntingCore
+from .core import N_OBS, OBS_HIGH, OBS_LOW, EnvOptions, EpisodeError, HuntingCore
 
 
 class HuntingParallelEnv(RenderMixin, ParallelEnv):
@@ -98,8 +98,9 @@ class HuntingParallelEnv(RenderMixin, ParallelEnv):
         Returns ``(observations, rewards, terminations, truncations, infos)``, dicts
         keyed by the agents alive before the step.
         """
-        if not self.agents:
-            raise ConfigError("step: no live agents; call reset() first")
+        if not self.agents:  # before reset, or after every agent terminated/truncated
+            self.core.require_episode("step")
+            raise EpisodeError("step: no live agents; call reset() first")
         a = np.zeros((self.core.n_hunters, 2))
         for agent, act in actions.items():
             i = self._index(agent)
