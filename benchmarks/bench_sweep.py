@@ -35,12 +35,14 @@ def main() -> None:
     parser.add_argument("--chunk-size", type=int, default=None)
     args = parser.parse_args()
     spec, base = sweep.spec_for_scenario("paper-constant", runs=args.runs, seed=0)
-    # Enough warm-up runs for the lane kernel (simulation.LANES_MIN) to be compiled too.
-    warm, _ = sweep.spec_for_scenario("paper-constant", runs=2 * LANES_MIN, seed=0)
+    # Warm-up chunks of LANES_MIN runs compile (or load) the lane kernel, and the last chunk
+    # of one run the per-scenario kernel, each serial and parallel: nothing compiles later.
+    warm, _ = sweep.spec_for_scenario("paper-constant", runs=2 * LANES_MIN + 1, seed=0)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for threads in (1, 2):
-            timed(warm, base, tmp / f"warm{threads}", workers=0, threads=threads)
+            timed(warm, base, tmp / f"warm{threads}", workers=0, threads=threads,
+                  chunk_size=LANES_MIN)  # fmt: skip
         wall_in = timed(spec, base, tmp / "inprocess", workers=0, chunk_size=args.chunk_size)
         print(f"in-process (numba threads = all cores): {args.runs} runs in {wall_in:.1f} s "
               f"= {args.runs / wall_in:.0f} runs/s", flush=True)  # fmt: skip

@@ -17,16 +17,12 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt
 import numpy as np
 
 from usvhunt.estimation import Sensing
 from usvhunt.invader import EvasiveMotion
-from usvhunt.plots import plot_trajectories, save_figure
+from usvhunt.metrics import settling_time
+from usvhunt.plots import legend_outside, new_figure, plot_trajectories, save_figure
 from usvhunt.ring import random_starts
 from usvhunt.safety import Safety
 from usvhunt.scenario import BUILTINS, Hunter, random_ring
@@ -78,10 +74,17 @@ def result(out, b, sc) -> SimulationResult:
     )
 
 
+#: The settling hold [s] every built-in uses (the criterion must hold this long at the end).
+HOLD = B["paper-constant"].settling.hold
+
+
 def settling(out, b) -> float:
-    """Settling time [s] of run b (NaN: not settled by t_final)."""
-    last = int(out.status[b, 3])
-    return math.nan if last >= out.n_steps else (last + 1) * out.dt
+    """Settling time [s] of run b, as metrics.json reports it (NaN: not settled).
+
+    The criterion must hold from then to the end, for at least :data:`HOLD` seconds.
+    """
+    t = settling_time(int(out.status[b, 3]), out.dt, out.n_steps, hold=HOLD)
+    return math.nan if t is None else t
 
 
 def fmt_s(value: float) -> str:
@@ -101,14 +104,15 @@ def ring_figures(out_dir: Path) -> None:
     """Figures a, b: ring-12 vs ring-12-assigned, and 20 random starts with and without."""
     pair = [B["ring-12"], B["ring-12-assigned"]]
     out = batch(pair, record_every=20)
-    fig, axes = plt.subplots(1, 2, figsize=(13, 6.2))
+    fig, axes = new_figure(1, 2, figsize=(14, 6.2))
     for b, (sc, ax) in enumerate(zip(pair, axes, strict=True)):
         res = result(out, b, sc)
         plot_trajectories(res, ax=ax, outlines=2)
-        ax.get_legend().remove()
+        if b == 0:  # the same hunters and colours in both panels: one legend, on the right
+            ax.get_legend().remove()
         ax.set_title(
             f"{sc.name}: {phrase(settling(out, b))}, path {res.path_length:.0f} m,\n"
-            f"min separation {res.min_separation:.2f} m (o start, x slot)",
+            f"min separation {res.min_separation:.2f} m",
             fontsize=10,
         )
         note("1-2 ring", f"{sc.name} settling_time_s", settling(out, b))
@@ -127,7 +131,6 @@ def ring_figures(out_dir: Path) -> None:
         note(
             "1-2 ring", f"{sc.name} final gaps min..max deg", f"{gaps.min():.2f}..{gaps.max():.2f}"
         )
-    fig.tight_layout()
     save_figure(fig, out_dir / "ring12_assignment.png")
 
     seeds = range(20)
@@ -158,7 +161,7 @@ def ring_figures(out_dir: Path) -> None:
     note("2 sweep", "runs where assignment shortens the path", int((l_assign < l_plain).sum()))
     note("2 sweep", "median path ratio optimal/index", float(np.median(l_assign / l_plain)))
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
+    fig, axes = new_figure(1, 2, figsize=(13, 4.6))
     tmax = 150.0
     tp = np.where(np.isfinite(t_plain), t_plain, tmax)
     ta = np.where(np.isfinite(t_assign), t_assign, tmax)
@@ -175,11 +178,10 @@ def ring_figures(out_dir: Path) -> None:
     axes[1].set_title("path length of all 12 hunters")
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend()
+        legend_outside(ax)
     fig.suptitle(
         "20 random starts (random_ring, N = 12, seeds 100-119): below the line = assignment wins"
     )
-    fig.tight_layout()
     save_figure(fig, out_dir / "assignment_sweep.png")
 
 
@@ -188,7 +190,7 @@ def rotating_figures(out_dir: Path) -> None:
     model = B["rotating-ring"]
     pid = model.with_autopilot("pid")
     outs = [batch([model], record_every=10), batch([pid], record_every=10)]
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5.2))
+    fig, axes = new_figure(1, 3, figsize=(20, 5.2))
     for out, sc, ax, label in zip(
         outs, (model, pid), axes[:2], ("model", "PID (tuned)"), strict=True
     ):
@@ -197,7 +199,6 @@ def rotating_figures(out_dir: Path) -> None:
         late = res.time >= 100.0
         resid = float(max_abs_el(res)[late].max())
         ax.set_title(f"rotating-ring, {label}: {phrase(settling(out, 0))}", fontsize=10)
-        ax.legend(fontsize="x-small", loc="best")
         note("3 rotating", f"{label} settling_time_s", settling(out, 0))
         note("3 rotating", f"{label} max|e_l| for t>=100 s [m]", resid)
         tail = max_abs_el(res)[res.time >= 45.0]
@@ -217,9 +218,8 @@ def rotating_figures(out_dir: Path) -> None:
     axes[2].set_xlabel("t [s]")
     axes[2].set_ylabel(r"max$_i$ $|e_l|$ [m]")
     axes[2].set_title(r"distance error, $\omega$ = 0.05 rad/s")
-    axes[2].legend()
+    legend_outside(axes[2])
     axes[2].grid(alpha=0.3)
-    fig.tight_layout()
     save_figure(fig, out_dir / "rotating_ring.png")
 
 
@@ -285,16 +285,15 @@ def evasive_figures(out_dir: Path) -> None:
             f"{'-' if np.isnan(med[-1]) else f'{med[-1]:.1f}'}",
         )
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
+    fig, axes = new_figure(1, 3, figsize=(19, 4.8))
     plot_trajectories(res, ax=axes[0], outlines=3)
     axes[0].set_title(f"evasive built-in (ratio 0.3): captured at {cap:.1f} s", fontsize=10)
-    axes[0].legend(fontsize="x-small", loc="best")
     axes[1].plot(ratios, frac, "o-", label="captured (criterion held 10 s)")
     axes[1].plot(ratios, held, "s--", label="still held at t = 200 s")
     axes[1].set_xlabel("invader / hunter top speed")
     axes[1].set_ylabel(f"fraction of {k} random starts")
     axes[1].set_ylim(-0.05, 1.05)
-    axes[1].legend(fontsize="small")
+    legend_outside(axes[1])
     axes[1].set_title("capture against speed ratio")
     axes[2].plot(ratios, med, "o-", color="tab:purple")
     axes[2].set_xlabel("invader / hunter top speed")
@@ -302,7 +301,6 @@ def evasive_figures(out_dir: Path) -> None:
     axes[2].set_title("time to capture")
     for ax in axes[1:]:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
     save_figure(fig, out_dir / "evasive_capture.png")
 
 
@@ -342,7 +340,7 @@ def sensing_figures(out_dir: Path) -> None:
         "truth (no filter): final max|e_l| m / settling",
         f"{t_l:.3g} / {fmt_s(settling(truth, 0))}",
     )
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
+    fig, axes = new_figure(1, 2, figsize=(13.5, 4.4))
     axes[0].plot(sigmas, fin_l, "o-", label=r"final max$_i|e_l|$ [m]")
     axes[0].plot(sigmas, rms_l, "s--", label=r"RMS $e_l$, t = 80-100 s [m]")
     axes[0].plot(sigmas, fin_a, "^-", label=r"final max$_i|e_\alpha|$ [rad]")
@@ -350,7 +348,7 @@ def sensing_figures(out_dir: Path) -> None:
     axes[0].set_xlabel(r"fix noise $\sigma$ [m] (10 Hz)")
     axes[0].set_ylabel("error (median of 4 seeds)")
     axes[0].set_title("noisy-sensing: errors against noise")
-    axes[0].legend(fontsize="small")
+    legend_outside(axes[0])
     j = sigmas.index(0.2)
     for b in range(j * k, (j + 1) * k):
         axes[1].plot(out.time, el[:, b], lw=1, label=f"seed {seeds[b - j * k]}")
@@ -366,10 +364,9 @@ def sensing_figures(out_dir: Path) -> None:
     axes[1].set_xlabel("t [s]")
     axes[1].set_ylabel(r"max$_i|e_l|$ [m]")
     axes[1].set_title(r"$\sigma$ = 0.2 m (the built-in) vs. true state")
-    axes[1].legend(fontsize="small")
+    legend_outside(axes[1])
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
     save_figure(fig, out_dir / "sensing_noise.png")
 
 
@@ -414,7 +411,7 @@ def saturation_figures(out_dir: Path) -> None:
         "last recorded sample with an input at its limit [s]",
         float(last_sat.max()) if last_sat.size else math.nan,
     )
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 8.5))
+    fig, axes = new_figure(3, 1, sharex=True, figsize=(10.5, 8.5))
     colors = ["tab:blue", "tab:orange", "tab:green"]
     for i in range(3):
         axes[0].plot(
@@ -432,7 +429,7 @@ def saturation_figures(out_dir: Path) -> None:
     axes[1].set_ylim(-0.15, 0.15)
     axes[0].set_ylabel(r"$\tau_1$ [N]")
     axes[1].set_ylabel(r"$\tau_3$ [N m]")
-    axes[0].legend(fontsize="small", ncol=4)
+    legend_outside(axes[0])
     axes[0].set_title("saturated (solid) vs. unlimited (dashed); first 60 s; y-axes clipped")
     axes[2].plot(r_sat.time, max_abs_el(r_sat), label="saturated")
     axes[2].plot(r_free.time, max_abs_el(r_free), "--", label="unlimited")
@@ -440,11 +437,10 @@ def saturation_figures(out_dir: Path) -> None:
     axes[2].set_yscale("log")
     axes[2].set_ylabel(r"max$_i|e_l|$ [m]")
     axes[2].set_xlabel("t [s]")
-    axes[2].legend(fontsize="small")
+    legend_outside(axes[2])
     axes[2].set_xlim(0, 60)
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
     save_figure(fig, out_dir / "saturated_inputs.png")
 
 
@@ -458,7 +454,7 @@ def current_figures(out_dir: Path) -> None:
         ("current, ignored", B["current"]),
         ("current, compensated", B["current-compensated"]),
     ]
-    fig, ax = plt.subplots(figsize=(8, 4.4))
+    fig, ax = new_figure(figsize=(10, 4.4))
     for label, sc in cases:
         out = batch([sc], record_every=10)
         res = result(out, 0, sc)
@@ -477,9 +473,8 @@ def current_figures(out_dir: Path) -> None:
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"max$_i|e_l|$ [m]")
     ax.set_title("paper-constant (tuned) in a (0.1, -0.08) m/s current")
-    ax.legend(fontsize="small")
+    legend_outside(ax)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     save_figure(fig, out_dir / "current.png")
 
 
@@ -487,7 +482,7 @@ def crossing_figures(out_dir: Path) -> None:
     """8. crossing: closest hunter pair over time with and without the CBF filter."""
     safe = B["crossing"]
     unsafe = replace(safe, safety=Safety())
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5))
+    fig, axes = new_figure(1, 3, figsize=(20, 5))
     for k, (label, sc) in enumerate((("CBF filter (D = 1 m)", safe), ("no filter", unsafe))):
         out = batch([sc], record_every=5)
         res = result(out, 0, sc)
@@ -509,7 +504,6 @@ def crossing_figures(out_dir: Path) -> None:
         axes[0].plot(res.time, dmin, label=f"{label}: min {res.min_separation:.3g} m")
         plot_trajectories(res, ax=axes[1 + k], outlines=3)
         axes[1 + k].set_title(f"crossing, {label}", fontsize=10)
-        axes[1 + k].legend(fontsize="x-small", loc="best")
         note(
             "8 safety",
             f"{label}: min_separation_m / settling / path_length_m",
@@ -520,9 +514,8 @@ def crossing_figures(out_dir: Path) -> None:
     axes[0].set_xlabel("t [s]")
     axes[0].set_ylabel("closest hunter-hunter distance [m]")
     axes[0].set_title("crossing: separation (first 40 s)")
-    axes[0].legend(fontsize="small")
+    legend_outside(axes[0])
     axes[0].grid(alpha=0.3)
-    fig.tight_layout()
     save_figure(fig, out_dir / "crossing_separation.png")
 
 
@@ -553,7 +546,7 @@ def autopilot_figures(out_dir: Path) -> None:
             )
             if name == "paper-constant":
                 keep[label] = res
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
+    fig, axes = new_figure(1, 3, figsize=(16.5, 4.3))
     xpos = np.arange(len(names))
     for j, (title, unit) in enumerate(
         (("settling time", "s"), (r"peak $|\tau_1|$", "N"), (r"peak $|\tau_3|$", "N m"))
@@ -567,28 +560,31 @@ def autopilot_figures(out_dir: Path) -> None:
         axes[j].set_title(title)
         axes[j].grid(alpha=0.3, axis="y")
     axes[2].set_yscale("log")
-    axes[0].legend()
-    fig.tight_layout()
+    legend_outside(axes[0])
     save_figure(fig, out_dir / "autopilot_bars.png")
 
-    fig, axes = plt.subplots(2, 2, sharex=True, figsize=(12, 6.5))
+    fig, axes = new_figure(2, 2, sharex=True, figsize=(13.5, 6.5))
     for col, label in enumerate(("PID (tuned)", "model")):
         res = keep[label]
         for i in range(3):
             axes[0, col].plot(res.time, res.signal("e_l")[:, i], label=f"hunter {i}")
             axes[1, col].plot(res.time, res.signal("e_alpha")[:, i])
-        axes[0, col].axhspan(-0.1, 0.1, color="0.85", zorder=0)
+        band = r"settling band |$e_l$| < 0.1 m, |$e_\alpha$| < 0.05 rad"
+        axes[0, col].axhspan(-0.1, 0.1, color="0.85", zorder=0, label=band)
         axes[1, col].axhspan(-0.05, 0.05, color="0.85", zorder=0)
         s = res.settling_time
         for ax in axes[:, col]:
-            ax.axvline(s, color="k", ls=":", lw=1)
+            ax.axvline(s, color="k", ls=":", lw=1, label="settling time")
             ax.grid(alpha=0.3)
         axes[0, col].set_title(f"paper-constant, {label}: settled {s:.1f} s")
         axes[1, col].set_xlabel("t [s]")
     axes[0, 0].set_ylabel(r"$e_l$ [m]")
     axes[1, 0].set_ylabel(r"$e_\alpha$ [rad]")
-    axes[0, 0].legend(fontsize="small")
-    fig.tight_layout()
+    # One legend for all four panels, in the figure's right margin.
+    fig.legend(
+        handles=axes[0, 0].get_legend_handles_labels()[0], loc="outside right upper",
+        fontsize="small",
+    )  # fmt: skip
     save_figure(fig, out_dir / "autopilot_errors.png")
 
 

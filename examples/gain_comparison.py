@@ -20,11 +20,10 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from usvhunt import get_scenario, simulate
-from usvhunt.plots import save_figure  # importing usvhunt.plots selects the Agg backend
+from usvhunt.plots import legend_outside, new_figure, save_figure
 
 COLORS = {"paper": "tab:red", "tuned": "tab:blue", "ideal tracking": "0.3"}
 
@@ -41,7 +40,7 @@ def run_all(t_final: float):
 
 def comparison_figure(results):
     """The three-panel figure described in the module docstring."""
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7.5, 8.5))
+    fig, axes = new_figure(3, 1, sharex=True, figsize=(9.5, 8.5))
     tol = next(iter(results.values())).scenario.settling
     panels = (("e_l", r"max$_i\,|e_{l,i}|$ [m]", tol.distance),
               ("e_alpha", r"max$_i\,|e_{\alpha,i}|$ [rad]", tol.bearing))  # fmt: skip
@@ -56,7 +55,7 @@ def comparison_figure(results):
         ax.set_ylabel(label)
         ax.set_ylim(1e-4, 10)
         ax.grid(alpha=0.3, which="both")
-    axes[0].legend(fontsize="small", loc="lower left")
+    legend_outside(axes[0])
     for key in ("paper", "tuned"):
         res = results[key]
         tau3 = res.signal("tau3")
@@ -67,10 +66,9 @@ def comparison_figure(results):
     axes[2].set_yscale("symlog", linthresh=1e-3)
     axes[2].set_ylabel(r"$\tau_{3,i}$ [N m] (each hunter, symlog)")
     axes[2].set_xlabel("t [s]")
-    axes[2].legend(fontsize="small")
+    legend_outside(axes[2])
     axes[2].grid(alpha=0.3)
     axes[0].set_title("paper-constant: printed gains vs tuned preset")
-    fig.tight_layout()
     return fig
 
 

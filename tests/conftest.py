@@ -47,8 +47,8 @@ def reference_rhs(t, hunters, invader_xy, vp, ap, slots, k, gains, vessel):
     """dx/dt of the closed loop, written straight from eqs. (1)-(4), (9), (17), (22)-(23).
 
     Independent of the package's compiled code: body-frame law (17) as corrected in
-    docs/derivation.md rotated to the earth frame, PID with negative feedback, derivative
-    on the measurement, surge reference u_id. ``hunters`` (N, 8); returns (N, 8).
+    docs/errata.md (4) rotated to the earth frame, PID with negative feedback (7),
+    derivative on the measurement, surge reference u_id. ``hunters`` (N, 8); returns (N, 8).
     """
     m11, m22, m33, d11, d22, d33 = vessel
     kpu, kiu, _, kpp, kip, kdp = gains[:6]
@@ -97,9 +97,10 @@ def reference_rhs(t, hunters, invader_xy, vp, ap, slots, k, gains, vessel):
 # ----------------------------------------------------------------------------------------
 # The reference for every option.
 
-#: Step of the numerical time derivatives of the reference signals [s]. With the five-point
-#: stencil the truncation error is h⁴/30 · f⁽⁵⁾ and the rounding error ≈ 1e-16 |f| / h:
-#: both about 1e-12 relative for the signals here.
+#: First step of the numerical time derivatives of the reference signals [s]. With the
+#: five-point stencil the truncation error is h⁴/30 · f⁽⁵⁾ and the rounding error
+#: ≈ 1e-16 |f| / h: both about 1e-12 relative for most signals here (:func:`rate`
+#: refines the step where a signal changes faster).
 FD_STEP = 1e-3
 #: Alignment rate of a kinematic hunter's heading [1/s] (KernelConfig docstring, 0.1 s).
 KINEMATIC_TURN_RATE = 10.0
@@ -108,6 +109,22 @@ KINEMATIC_TURN_RATE = 10.0
 def five_point(f, h: float = FD_STEP):
     """df/dτ at τ = 0 by the five-point central stencil; ``f`` returns a numpy array."""
     return (f(-2 * h) - 8 * f(-h) + 8 * f(h) - f(2 * h)) / (12 * h)
+
+
+def rate(f, h: float = FD_STEP, rtol: float = 1e-10):
+    """df/dτ at τ = 0: :func:`five_point`, with the step halved until two estimates agree.
+
+    A signal that changes fast (the heading of a desired velocity near zero) needs a
+    smaller step than FD_STEP; halving stops at 1e-6 s, where rounding takes over.
+    """
+    prev = five_point(f, h)
+    while h > 1e-6:
+        h /= 2
+        cur = five_point(f, h)
+        if np.all(np.abs(cur - prev) <= rtol * (1 + np.abs(cur))):
+            return cur
+        prev = cur
+    return prev
 
 
 def rot(psi: float) -> np.ndarray:
@@ -405,7 +422,7 @@ class ReferenceLoop:
         )
         if uses_rates and not np.array_equal(vd, vd_raw):
             raise NotImplementedError("the rate of a V_id changed by the safety filter")
-        du_ref, dpsi_ref = five_point(along)
+        du_ref, dpsi_ref = rate(along)
         u_d, v_d = rot(psi).T @ vw
         pid_gains = (g.surge.kp, g.surge.ki, g.surge.kd, g.heading.kp, g.heading.ki, g.heading.kd)
         if self.control == "forces":

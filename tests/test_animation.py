@@ -124,7 +124,7 @@ def test_view_follows_the_vehicles():
     inv = pos[:, -1]
     assert np.all(inv[:, 0] - 3 >= xmin) and np.all(inv[:, 0] + 3 <= xmax)
     assert np.all(inv[:, 1] - 3 >= ymin) and np.all(inv[:, 1] + 3 <= ymax)
-    # It zooms in as the ring closes (the whole run would need a ~48 m square) ...
+    # It zooms in as the ring closes (the whole run needs a 37 m square) ...
     width = xmax - xmin
     assert width[0] > 2.5 * width[-1]
     # At the end the 6 m ring spans 2/3 of the frame (the evasive GIF used 1/6 of it).
@@ -137,12 +137,16 @@ def test_view_follows_the_vehicles():
     assert (np.hypot(*np.diff(centre, axis=0).T) / width[1:]).max() < 0.05
     assert (np.abs(np.diff(width)) / width[1:]).max() < 0.08
     _, fixed = animation.frame_plan(res, fps=5, speed=2.0, view="fixed")
-    assert np.all(fixed == fixed[0]) and fixed[0, 1] - fixed[0, 0] > 40.0
+    assert np.all(fixed == fixed[0]) and fixed[0, 1] - fixed[0, 0] > 3 * width[-1]
 
 
-def colour_spread(frame, rgb):
-    """Horizontal extent [px] of the pixels of colour ``rgb`` in ``frame``."""
-    cols = np.nonzero(np.all(np.abs(frame.astype(int) - rgb) < 40, axis=-1).any(axis=0))[0]
+def hunter_spread(frame, n_rows):
+    """Horizontal extent [px] of the hunter-coloured pixels in the top ``n_rows`` rows."""
+    area = frame[:n_rows].astype(int)
+    hit = np.zeros(area.shape[:2], bool)
+    for rgb in ((31, 119, 180), (255, 127, 14), (44, 160, 44)):  # hunters 0, 1, 2
+        hit |= np.all(np.abs(area - rgb) < 40, axis=-1)
+    cols = np.nonzero(hit.any(axis=0))[0]
     return np.ptp(cols) if cols.size else 0
 
 
@@ -150,10 +154,11 @@ def test_late_frame_is_filled_by_the_ring():
     from .test_plots import fake_result
 
     res = fake_result(t_final=40.0)
-    follow = list(animation.render_frames(res, fps=1, speed=20.0, size=240))[-1]
-    fixed = list(animation.render_frames(res, fps=1, speed=20.0, size=240, view="fixed"))[-1]
-    blue = (31, 119, 180)  # hunter 0, whose hull and trail are drawn in blue
-    assert colour_spread(follow, blue) > 2 * colour_spread(fixed, blue)
+    opts = {"fps": 4, "speed": 10.0, "size": 240, "trail": 1e-3}  # hulls and slots only
+    follow = list(animation.render_frames(res, **opts))[-1]
+    fixed = list(animation.render_frames(res, **opts, view="fixed"))[-1]
+    rows = 240 - 50 - 12 * 3  # above the legend strip (6 entries in 3 rows)
+    assert hunter_spread(follow, rows) > 2 * hunter_spread(fixed, rows)  # measured 61 vs 26 px
 
 
 def gif_frame_durations(path):
@@ -170,7 +175,7 @@ def test_gif_plays_at_the_requested_fps(tmp_path, fps):
     from .test_plots import fake_result
 
     res = fake_result(t_final=16.0, samples=161)
-    out = animation.animate(res, tmp_path / "a.gif", fps=fps, speed=16.0 * fps / 15, size=96)
+    out = animation.animate(res, tmp_path / "a.gif", fps=fps, speed=16.0 * fps / 15, size=128)
     durations = gif_frame_durations(out)
     assert len(durations) == 16  # every frame differs (the clock), none merged
     assert all(d % 10 == 0 and d > 0 for d in durations)  # GIF delays are centiseconds
@@ -191,3 +196,19 @@ def test_gif_durations_and_the_fastest_gif():
         animation.animate(fake_result(), "/nonexistent/x.gif", fps=60)
     with pytest.raises(ConfigError, match="view"):
         animation.frame_plan(fake_result(), view="zoom")
+
+
+def test_options_are_checked_up_front(monkeypatch, tmp_path):
+    # The CLI can check before simulating: the same errors animate() would raise.
+    check = animation.check_animation_options
+    assert check(tmp_path / "a.gif", fps=50) == tmp_path / "a.gif"
+    monkeypatch.setattr(animation.shutil, "which", lambda name: None)
+    assert check(tmp_path / "a.mp4", fps=30) == tmp_path / "a.gif"  # no ffmpeg: a GIF ...
+    with pytest.raises(ConfigError, match="fps"):
+        check(tmp_path / "a.mp4", fps=60)  # ... so the GIF limit applies
+    for kwargs, field in (
+        ({"fps": 60}, "fps"), ({"size": 100}, "size"), ({"trail": 0.0}, "trail"),
+        ({"view": "zoom"}, "view"), ({"speed": float("nan")}, "speed"),
+    ):  # fmt: skip
+        with pytest.raises(ConfigError, match=field):
+            check(tmp_path / "a.gif", **kwargs)

@@ -67,3 +67,39 @@ def test_cli_bench_json(capsys):
     assert KEYS <= set(result)
     assert main(["bench", "--batch", "1", "--steps", "10", "--threads", "1"]) == 0
     assert "vehicle-steps/s" in capsys.readouterr().out
+
+
+def test_cli_bench_says_when_it_compiles_and_not_when_cached(capsys, monkeypatch):
+    import numba
+
+    import usvhunt.bench
+    import usvhunt.cli
+
+    args = ["bench", "--batch", "2", "--steps", "10", "--threads", "1"]
+    assert main(args) == 0  # the kernel is compiled or loaded from the cache now
+    capsys.readouterr()
+    monkeypatch.setattr(usvhunt.cli._CompileNotice, "shown", False)
+    assert main(args) == 0  # loaded: nothing compiled, nothing said
+    assert capsys.readouterr().err == ""
+    real = usvhunt.bench.bench
+
+    def compiling_bench(**kw):
+        numba.njit(lambda x: x + 1)(1)  # a new function: compiled, never from the cache
+        return real(**kw)
+
+    monkeypatch.setattr(usvhunt.bench, "bench", compiling_bench)
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert err.splitlines() == [
+        f"usvhunt: compiling kernels (first run, {usvhunt.cli.COMPILE_ESTIMATE['bench']}; "
+        "cached afterwards)..."
+    ]
+    assert main(args) == 0  # once per process
+    assert capsys.readouterr().err == ""
+
+
+def test_bench_refuses_a_size_beyond_memory_or_time():
+    with pytest.raises(ConfigError, match="GiB"):
+        bench(batch=10**9, steps=1)
+    with pytest.raises(ConfigError, match="too long"):
+        bench(batch=1000, steps=10**11)

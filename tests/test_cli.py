@@ -1,6 +1,10 @@
 import json
+import os
+import re
 import subprocess
 import sys
+
+import pytest
 
 import usvhunt
 from usvhunt.cli import main
@@ -15,9 +19,10 @@ def test_run_writes_metrics_and_figures(tmp_path, capsys):
     required = {
         "scenario", "hunters", "t_final", "final_distance_error_m", "final_bearing_error_rad",
         "settling_time_s", "final_spacing_rad", "heading_spread_rad", "course_error_rad",
-        "min_separation_m", "peak_surge_force", "peak_yaw_moment",
+        "min_separation_m", "peak_surge_force", "peak_yaw_moment", "autopilot",
+        "surge_reference", "derivative", "settling_hold_s", "final_hold_s",
     }  # fmt: skip
-    assert required <= set(metrics) and set(METRIC_KEYS) == set(metrics)
+    assert required <= set(metrics) and list(METRIC_KEYS) == list(metrics)
     assert metrics["scenario"] == "paper-constant" and metrics["hunters"] == 3
     assert len(metrics["final_distance_error_m"]) == 3
     assert abs(sum(metrics["final_spacing_rad"]) - 2 * 3.141592653589793) < 1e-9
@@ -27,6 +32,7 @@ def test_run_writes_metrics_and_figures(tmp_path, capsys):
     assert (out / "trajectory.nc").stat().st_size > 0
     stdout = capsys.readouterr().out
     assert "settling time" in stdout and "metrics.json" in stdout
+    assert "trajectory.nc" in stdout and "errors.png" in stdout
 
 
 def test_show_prints_toml_that_runs_unchanged(tmp_path, capsys):
@@ -70,8 +76,64 @@ def test_reproduce_writes_comparison(tmp_path):
             assert (tmp_path / name / g / "metrics.json").is_file()
 
 
+def test_first_run_shows_the_finding_and_the_fix(tmp_path, capsys):
+    # the README's first command: the printed gains do not settle; the summary says so and
+    # runs the same scenario with the tuned gains (a real second simulation)
+    out = tmp_path / "paper-constant"
+    assert main(["run", "paper-constant", "--out", str(out), "--no-figures"]) == 0
+    stdout = capsys.readouterr().out
+    paper = json.loads((out / "metrics.json").read_text())
+    assert paper["gains"] == "paper" and paper["settling_time_s"] is None
+    assert "not settled" in stdout
+    tuned = usvhunt.simulate(usvhunt.get_scenario("paper-constant").with_gains("tuned")).metrics()
+    assert tuned["settling_time_s"] is not None
+    match = re.search(r"with --gains tuned the same scenario settles at ([0-9.]+) s", stdout)
+    assert match and match.group(1) == f"{tuned['settling_time_s']:.2f}"
+    assert f"usvhunt run paper-constant --gains tuned --out {out}-tuned" in stdout
+    # the run with tuned gains settles and gives no hint
+    assert main(["run", "paper-constant", "--gains", "tuned", "--out", str(tmp_path / "t"),
+                 "--no-figures"]) == 0  # fmt: skip
+    stdout = capsys.readouterr().out
+    assert "note:" not in stdout and f"{tuned['settling_time_s']:.2f} s" in stdout
+
+
+def test_summary_names_what_ran(tmp_path, capsys):
+    assert main(["run", "paper-constant", "--autopilot", "model", "--out", str(tmp_path / "m"),
+                 "--no-figures"]) == 0  # fmt: skip
+    stdout = capsys.readouterr().out
+    metrics = json.loads((tmp_path / "m" / "metrics.json").read_text())
+    assert metrics["autopilot"] == "model" and "autopilot model" in stdout
+    assert "surge reference u_id" in stdout and "derivative on measurement" in stdout
+    assert f"held >= {metrics['settling_hold_s']:g} s" in stdout
+
+
+def test_default_out_is_results_scenario(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "paper-constant", "--gains", "tuned", "--no-figures"]) == 0
+    assert (tmp_path / "results" / "paper-constant" / "metrics.json").is_file()
+    capsys.readouterr()
+    assert main(["run", "paper-constant", "--gains", "tuned", "--no-figures"]) == 2  # not empty
+    assert "--force" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_compile_notice_only_when_compiling(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    args = [sys.executable, "-m", "usvhunt", "run", "paper-constant", "--no-figures", "--out"]
+    cold = subprocess.run([*args, str(tmp_path / "a")], capture_output=True, text=True, env=env)
+    assert cold.returncode == 0, cold.stderr
+    notice = [ln for ln in cold.stderr.splitlines() if "compiling kernels (first run" in ln]
+    assert len(notice) == 1 and cold.stderr.splitlines() == notice  # once, and nothing else
+    warm = subprocess.run([*args, str(tmp_path / "b")], capture_output=True, text=True, env=env)
+    assert warm.returncode == 0 and warm.stderr == ""
+
+
 def test_console_script_entry_point(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "usvhunt.cli", "list"], capture_output=True, text=True, check=True
+    )
+    assert "paper-sinusoidal" in proc.stdout
+    proc = subprocess.run(
+        [sys.executable, "-m", "usvhunt", "list"], capture_output=True, text=True, check=True
     )
     assert "paper-sinusoidal" in proc.stdout

@@ -174,22 +174,24 @@ def test_citation_parser():
     assert cited_numbers(text) == {1, 2, 4, 5, 7, 8, 11}
 
 
-def test_errata_name_the_tests_that_hold_them_and_those_tests_exist():
+def test_errata_name_the_tests_that_hold_them():
     sections = errata_sections()
     unchecked = [n for n, body in sections.items() if "**Checked by.**" not in body]
     assert unchecked == [13], f"sections without a 'Checked by.' paragraph: {unchecked}"
-    stale = []
     for n, body in sections.items():
-        if n in unchecked:
-            continue
-        refs = TEST_REF.findall(body.partition("**Checked by.**")[2])
-        assert refs, f"ERRATA {n} names no test"
-        for module, name in refs:
+        if n not in unchecked:
+            assert TEST_REF.findall(body.partition("**Checked by.**")[2]), f"ERRATA {n}"
+
+
+def test_every_test_the_docs_name_exists():
+    stale = []
+    for page in markdown_pages():
+        for module, name in TEST_REF.findall(page.read_text("utf-8")):
             path = ROOT / "tests" / module
             if not path.is_file():
-                stale.append(f"ERRATA {n}: no tests/{module}")
+                stale.append(f"{page.name}: no tests/{module}")
             elif name and not re.search(rf"^def {name}\(", path.read_text("utf-8"), re.M):
-                stale.append(f"ERRATA {n}: no {name} in tests/{module}")
+                stale.append(f"{page.name}: no {name} in tests/{module}")
     assert not stale, "\n".join(stale)
 
 
@@ -200,6 +202,10 @@ def test_readme_layout_names_every_module():
     modules += [f"{p.name}/" for p in package.iterdir() if (p / "__init__.py").is_file()]
     missing = [m for m in sorted(modules) if f"`{m}`" not in layout]
     assert not missing, f"README's layout table lacks {missing}"
+    rows = "\n".join(ln.split("|")[1] for ln in layout.splitlines() if ln.startswith("| `"))
+    listed = re.findall(r"`([\w/]+(?:\.py|/))`", rows)  # the module column of the table
+    gone = [m for m in listed if m not in modules]
+    assert not gone, f"README's layout table names modules that do not exist: {gone}"
 
 
 # ----------------------------------------------------------------------------------------
@@ -348,3 +354,66 @@ def test_errata_7_printed_pid_sign_is_positive_feedback():
     corrected_surge = np.roots([vessel.m11, vessel.d11 + s.kp, s.ki])
     corrected_yaw = np.roots([vessel.m33, vessel.d33 + h.kd, h.kp, h.ki])
     assert corrected_surge.real.max() < 0 and corrected_yaw.real.max() <= 1e-12
+
+
+# ----------------------------------------------------------------------------------------
+# Numbers in the prose that the code decides
+
+WORDS = {w: i for i, w in enumerate("zero one two three four five six seven eight nine ten "
+                                    "eleven twelve thirteen fourteen fifteen".split())}  # fmt: skip
+
+
+def test_built_in_counts_in_words_match_the_package():
+    pattern = re.compile(r"\b(\w+) built-in(?:s| scenarios)\b", re.I)
+    counts = []
+    for page in (ROOT / "README.md", ROOT / "docs" / "tutorial.md"):
+        for word in pattern.findall(page.read_text("utf-8")):  # code comments count too
+            if word.lower() in WORDS:
+                counts.append((page.name, word, WORDS[word.lower()]))
+    assert counts, "README or tutorial should say how many built-ins there are"
+    wrong = [c for c in counts if c[2] != len(usvhunt.BUILTINS)]
+    assert not wrong, f"{len(usvhunt.BUILTINS)} built-ins, but the docs say {wrong}"
+
+
+def test_conventions_table_widths_match_the_layout():
+    """Each `NAME` (n) row of conventions.md has the width and the names of layout.NAME."""
+    from usvhunt import layout
+
+    lines = prose(ROOT / "docs" / "conventions.md").splitlines()
+    rows = [m for ln in lines if (m := re.match(r"\| `([A-Z_]+)` \((\d+)(?:, int)?\) \|", ln))]
+    assert len(rows) >= 8
+    for row in rows:
+        name, width = row.group(1), int(row.group(2))
+        components = getattr(layout, name)
+        assert width == len(components), f"{name}: documented {width}, layout {len(components)}"
+        if name not in ("ENV", "GAINS"):  # these two rows describe their components by group
+            missing = [c for c in components if f"`{c}`" not in row.string]
+            assert not missing, f"{name}: {missing} not named in conventions.md"
+
+
+def test_readme_two_commands_are_the_ones_ci_runs():
+    text = (ROOT / "README.md").read_text("utf-8").partition("## Two commands")[2]
+    text = text.partition("\n## ")[0]
+    blocks = re.findall(r"^```bash\n(.*?)^```", text, re.S | re.M)
+    assert len(blocks) == 2, "the README's two commands, one block each"
+    install, tests = (b.strip() for b in blocks)
+    assert "pip install -e '.[test]'" in install
+    run = re.search(r"usvhunt run (\S+) ", install)
+    assert run and run.group(1) in usvhunt.BUILTINS, "the first command runs a built-in"
+    ci = (ROOT / ".ci" / "run").read_text("utf-8")
+    assert tests in ci.splitlines(), "CI runs the README's test command"
+    assert "pip install --quiet -e '.[test]'" in ci
+
+
+def test_readme_python_example_runs(capsys):
+    blocks = re.findall(
+        r"^```python\n(.*?)^```", (ROOT / "README.md").read_text("utf-8"), re.S | re.M
+    )
+    assert blocks
+    namespace: dict = {"__name__": "readme"}
+    for number, body in enumerate(blocks, start=1):
+        exec(compile(body, f"README.md python block {number}", "exec"), namespace)
+    printed = capsys.readouterr().out.split()
+    # the example prints the tuned preset's settling time on paper-constant, a number
+    assert printed and 0 < float(printed[-1]) < 100
+    assert set(namespace["dataset"].dims) >= {"time", "vehicle"}

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
+import subprocess
+import sys
 
 import gymnasium
 import numpy as np
@@ -17,11 +21,13 @@ from usvhunt.envs import (
     ENV_ID,
     OBS_NAMES,
     EnvOptions,
+    EpisodeError,
     HuntingCore,
     HuntingEnv,
     HuntingParallelEnv,
     PaperController,
     RewardWeights,
+    _render,
 )
 
 
@@ -32,18 +38,72 @@ def short(name: str = "paper-constant", t_final: float = 1.0, **changes) -> usvh
 NOISY = EnvOptions(substeps=5, position_noise=0.5, heading_noise=0.2)
 
 
+# The official checkers run with their default arguments (num_cycles, render checks).
 def test_parallel_api():
-    parallel_api_test(HuntingParallelEnv(short(), NOISY), num_cycles=100)
+    parallel_api_test(HuntingParallelEnv(short(), NOISY))
 
 
 def test_parallel_seed():
-    parallel_seed_test(lambda: HuntingParallelEnv(short(), NOISY), num_cycles=100)
+    parallel_seed_test(lambda: HuntingParallelEnv(short(), NOISY))
+
+
+@pytest.fixture
+def headless(monkeypatch):
+    """Make ``render_mode="human"`` find no interactive backend, whatever this machine has.
+
+    (The real headless process is checked in a subprocess below; in this process a test
+    must neither open a window on a desktop nor depend on which backend pyplot resolved.)
+    """
+    monkeypatch.setattr(_render, "interactive_backend", lambda: None)
 
 
 @pytest.mark.parametrize("action", ["references", "forces"])
-def test_gymnasium_check_env(action):
-    env = HuntingEnv(short(), dataclasses.replace(NOISY, action=action))
-    check_env(env, skip_render_check=True)
+def test_gymnasium_check_env(action, headless):
+    env = gymnasium.make(
+        ENV_ID, scenario=short(), options=dataclasses.replace(NOISY, action=action)
+    )
+    # check_env also makes a render_mode="human" copy and renders it: headless, that warns
+    # once (expected, hence pytest.warns; any other warning still fails the test).
+    with pytest.warns(UserWarning, match="render_mode='human' shows nothing") as caught:
+        check_env(env.unwrapped)
+    assert len(caught) == 1, [str(w.message) for w in caught]
+
+
+HEADLESS_CHECK = """
+import json, warnings
+import gymnasium as gym
+from gymnasium.utils.env_checker import check_env
+import usvhunt.envs
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    check_env(gym.make("usvhunt/Hunting-v0").unwrapped)
+    env = gym.make("usvhunt/Hunting-v0", render_mode="human").unwrapped
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    env.close()
+import matplotlib
+print(json.dumps([[w.category.__name__, str(w.message)] for w in caught]))
+print(matplotlib.get_backend())
+"""
+
+
+def test_check_env_defaults_in_a_headless_process():
+    # The issue's exact call, in a process with no display and no MPLBACKEND: no exception;
+    # each human-mode env warns once (check_env's own copy, then ours over four renders).
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MPLBACKEND")
+    }
+    proc = subprocess.run(
+        [sys.executable, "-c", HEADLESS_CHECK], capture_output=True, text=True, env=env,
+        timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    caught = json.loads(lines[-2])
+    assert [c for c, _ in caught] == ["UserWarning", "UserWarning"], caught
+    assert all("render_mode='human' shows nothing" in m and "'agg'" in m for _, m in caught)
+    assert lines[-1].lower() == "agg"
 
 
 def test_registered_and_make():
@@ -233,13 +293,64 @@ def test_bad_actions():
         genv.step(np.zeros(2))
 
 
-def test_human_mode_needs_an_interactive_backend():
-    # usvhunt.plots selects Agg (files only); "human" then says what to do instead of
-    # silently showing nothing.
-    import matplotlib
-
-    assert matplotlib.get_backend().lower() == "agg"
+def test_human_mode_without_a_display_warns_once_and_degrades(headless):
     env = HuntingParallelEnv(short(), EnvOptions(substeps=5), render_mode="human")
-    with pytest.raises(usvhunt.UsvhuntError, match="interactive matplotlib backend"):
-        env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode='human' shows nothing") as caught:
+        obs, _ = env.reset(seed=0)
+    assert len(caught) == 1
+    policy = PaperController.from_env(env)
+    steps = 0
+    while env.agents:  # filterwarnings=error: a second warning would fail here
+        obs, *_ = env.step(policy(obs))
+        steps += 1
+    assert steps == 20 and env.render() is None
     env.close()
+
+
+def test_human_mode_falls_back_when_the_gui_fails(monkeypatch):
+    # An interactive backend named but unusable (e.g. TkAgg without a display): warn, go on.
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setattr(_render, "interactive_backend", lambda: "tkagg")
+    monkeypatch.setattr(
+        plt, "subplots", lambda *a, **k: (_ for _ in ()).throw(ImportError("no tk"))
+    )
+    env = HuntingEnv(short(), EnvOptions(substeps=5), render_mode="human")
+    with pytest.warns(UserWarning, match=r"could not be opened \(ImportError: no tk\)"):
+        env.reset(seed=0)
+    env.step(env.action_space.sample())  # no second warning
+    env.close()
+
+
+@pytest.mark.parametrize("make", [HuntingParallelEnv, HuntingEnv])
+def test_step_and_render_before_reset(make):
+    env = make(short(), EnvOptions(substeps=5), render_mode="rgb_array")
+    action = (
+        {a: np.zeros(2, np.float32) for a in env.possible_agents}
+        if isinstance(env, HuntingParallelEnv)
+        else np.zeros(6, np.float32)
+    )
+    with pytest.raises(gymnasium.error.ResetNeeded, match=r"call reset\(\) before step"):
+        env.step(action)
+    with pytest.raises(EpisodeError, match=r"call reset\(\) before render"):
+        env.render()
+    assert issubclass(EpisodeError, usvhunt.UsvhuntError)
+
+
+@pytest.mark.parametrize("make", [HuntingParallelEnv, HuntingEnv])
+def test_step_after_the_episode_ended(make):
+    env = make(short(t_final=0.5), EnvOptions(substeps=10))
+    parallel = isinstance(env, HuntingParallelEnv)
+    zeros = {a: np.zeros(2) for a in env.possible_agents} if parallel else np.zeros(6)
+    env.reset(seed=0)
+    for _ in range(5):
+        *_, truncated, _ = env.step(zeros)
+    assert (all(truncated.values()) if parallel else truncated) and env.core.done_steps
+    with pytest.raises(EpisodeError, match=r"truncated at t_final = 0.5 s; call reset\(\)"):
+        env.step(zeros)
+    env.reset(seed=0)  # and a reset starts again
+    env.step(zeros)
+    # Termination: the kernel's status reports a failure (as after a runaway state).
+    env.core.status[0, 0] = usvhunt.engine.DIVERGED
+    with pytest.raises(EpisodeError, match=r"terminated at t = 0.1 s .*call reset\(\)"):
+        env.step(zeros)

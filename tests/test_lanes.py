@@ -89,9 +89,9 @@ def test_lanes_advanced_in_pieces_equal_one_call():
         row_last = row.advance(50, lanes=False)
     assert np.array_equal(whole.final.hunters, last.final.hunters)
     assert_same(last, row_last)
-    # The boundary steps are observed twice in pieces (BatchStepper), so compare metrics
-    # that do not count steps.
-    assert np.array_equal(whole.stats[:, :4], last.stats[:, :4])
+    # Each step point is observed once, however the run is split: every metric agrees.
+    assert np.array_equal(whole.stats, last.stats)
+    assert np.array_equal(whole.status, last.status)
 
 
 def test_diverging_lanes_stop_like_the_per_scenario_kernel():

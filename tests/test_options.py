@@ -236,8 +236,7 @@ CASES = [
     Case(
         "saturated",
         B["saturated"],
-        "limits on both inputs with the paper's u_id PID (the built-in's limits, mostly "
-        "saturated, and wider ones).",
+        "the built-in's limits on both inputs (mostly saturated) with the u_id PID.",
     ),
 ]
 
@@ -326,10 +325,7 @@ def assert_rates_match(case: Case, seed: int) -> None:
     rng = np.random.default_rng(seed)
     ref = ReferenceLoop(case.scenario, control=case.control)
     t, hs, p, inputs, est = random_state(rng, case)
-    try:
-        want = ref.rates(t, hs, p, inputs=inputs, estimate=est)
-    except NotImplementedError:
-        return  # a safety-filtered V_id with a rate-using autopilot: not defined
+    want = ref.rates(t, hs, p, inputs=inputs, estimate=est)
     got = compiled(case, t, hs, p, inputs, est)
     scale = 1.0 + np.abs(want[0]).max()
     assert np.allclose(got[0], want[0], rtol=1e-7, atol=1e-8 * scale), got[0] - want[0]
@@ -371,14 +367,38 @@ def moving(sc: usvhunt.Scenario) -> usvhunt.Scenario:
     return replace(sc, hunters=hunters)
 
 
+WIDE = Limits(tau1=1e6, tau3=1e6)
+
+
+def _linear(t: float) -> tuple[float, float]:
+    return 0.3 - 0.02 * t, 0.2 + 0.05 * t
+
+
+#: With limits that never act (``WIDE``: the same compiled kernel): a frozen integrator
+#: switches its rate discontinuously, which fixed-step RK4 integrates to O(dt) only (5e-3
+#: after 1.5 s here, converging at first order), so clipping is checked by the rates above.
+#: The sampled invader follows a linear function, so that its interpolated velocity has no
+#: kinks (the interpolation itself is checked by the rates above). The kinematic barrier
+#: switches between free and filtered velocity: kinks again, hence its looser tolerance
+#: (measured 1.3e-6, against 1e-8 for the smooth cases).
 TRAJECTORIES = {
-    # name: (scenario, duration [s], tolerance on the final state)
-    "pid-speed-error": (CASES[0].scenario, 1.5, 1e-6),
-    "pid-uid-error-evasive-nearest": (CASES[1].scenario, 1.5, 1e-6),
-    "model-speed-sampled-compensated": (CASES[3].scenario, 1.0, 1e-6),
+    # name: (scenario, duration [s], tolerance on the final state relative to its size)
+    "pid-speed-error": (replace(CASES[0].scenario, limits=WIDE), 1.5, 1e-7),
+    "pid-uid-error-evasive-nearest": (replace(CASES[1].scenario, limits=WIDE), 1.5, 1e-7),
+    "model-speed-sampled-compensated": (
+        replace(
+            CASES[3].scenario,
+            limits=WIDE,
+            invader=usvhunt.Invader(
+                x=8.0, y=6.0, velocity=usvhunt.FunctionVelocity(function=_linear)
+            ),
+        ),
+        1.5,
+        1e-7,
+    ),
     "model-uid-rotating": (CASES[4].scenario, 1.5, 1e-7),
     "barrier": (replace(B["crossing"], safety=Safety(radius=1.9, margin=0.5)), 1.5, 1e-7),
-    "kinematic-barrier": (replace(CASES[9].scenario, sensing=Sensing()), 1.5, 1e-7),
+    "kinematic-barrier": (replace(CASES[9].scenario, sensing=Sensing()), 1.5, 1e-5),
     "drift-current": (CASES[7].scenario, 1.5, 1e-7),
 }
 
@@ -396,6 +416,7 @@ def test_rk4_run_matches_solve_ivp_on_the_reference(name):
     scenario, duration, tol = TRAJECTORIES[name]
     sc = moving(replace(scenario, t_final=duration, record_every=10))
     res = usvhunt.simulate(sc)
+    assert res.saturated_steps == 0
     ref = ReferenceLoop(sc)
     sol = solve_ivp(
         ref.flat, (0.0, duration), initial_y(sc), method="DOP853", rtol=1e-10, atol=1e-10
@@ -670,6 +691,7 @@ def test_optimal_slots_are_the_brute_force_assignment():
 
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="engine.deriv adds the current V_c to the invader's velocity but not dV_c/dt to "
     "its acceleration, so with current='drift' and a time-varying current the exact "
     "V̇_id fed to derivative='error' / the model autopilot / k_du lacks dV_c/dt",

@@ -273,3 +273,14 @@ def test_real_run_inputs_spike_gets_symlog():
     assert fig.axes[1].get_yscale() == "symlog"
     tau3 = np.abs(res.signal("tau3"))
     assert tau3.max() > 10 * np.percentile(tau3[res.time > 0.8], 99)
+
+
+def test_heading_difference_breaks_at_the_wrap():
+    res = fake_result()
+    hunters = res.hunters.copy()
+    hunters[:, 0, 2] = res.invader[:, 2] + np.linspace(0.0, 4 * np.pi, res.time.size)  # 2 turns
+    fig = plots.plot_headings(dataclasses.replace(res, hunters=hunters))
+    diff = fig.axes[1].get_lines()[0].get_ydata()
+    assert np.all(np.abs(diff[np.isfinite(diff)]) <= np.pi)
+    steps = np.abs(np.diff(diff))
+    assert np.nanmax(steps) < 0.1 and np.isnan(steps).sum() >= 2  # broken, not joined by strokes

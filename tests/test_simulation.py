@@ -159,4 +159,5 @@ def test_stepping_in_pieces_equals_one_run():
         assert stepper.step == 600 and math.isclose(out.time[-1], 6.0)
         assert np.array_equal(out.final.hunters, whole.final.hunters), name
         assert np.array_equal(out.final.estimate, whole.final.estimate, equal_nan=True), name
-        assert np.array_equal(stepper.status[:, 3], whole.status[:, 3])
+        assert np.array_equal(stepper.status, whole.status)
+        assert np.array_equal(stepper.stats, whole.stats)  # the saturated count included

@@ -755,3 +755,22 @@ def test_a_misspelt_key_gets_a_suggestion(mutate, line):
     data = _data()
     mutate(data)
     assert line in _error(data) + "\n"
+
+
+def test_cli_reports_a_lax_type_on_one_line_and_several_on_several(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(TOML_HEAD.replace("x = 1.0", "x = false"))
+    cmd = [sys.executable, "-m", "usvhunt", "show", str(path)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == (
+        f"usvhunt: error: {path}: hunters[0].x: Input should be a valid number (got False)\n"
+    )
+    path.write_text(TOML_HEAD.replace("x = 1.0", "x = false").replace("dt = 0.01", 'dt = "0.01"'))
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.splitlines() == [
+        f"usvhunt: error: {path}: invalid scenario (2 problems)",
+        "  dt: Input should be a valid number (got '0.01')",
+        "  hunters[0].x: Input should be a valid number (got False)",
+    ]

@@ -218,6 +218,37 @@ def test_rows_match_a_plain_simulation(tmp_path):
         assert row["init_x"].tolist() == [h.x for h in sc.hunters]
 
 
+def test_settling_has_the_semantics_of_usvhunt_run_hold_included(tmp_path):
+    """Settled means: in the band from some time to the end, for at least settling.hold s."""
+    from usvhunt.scenario import scenario_from_dict
+    from usvhunt.simulation import simulate
+
+    data = {
+        "runs": 6,
+        "seed": 2,
+        "overrides": {"t_final": 60.0, "gains": "tuned", "settling.hold": 15.0},
+    }
+    frame = run(tmp_path, "a", data).table
+    plan = sweep.SweepPlan(*make(data))
+    outcomes = set()
+    for i in range(6):
+        sc_data = plan.sample(i)[1]
+        sc = scenario_from_dict(sc_data)
+        m = simulate(sc, record_every=sc.n_steps).metrics()  # what `usvhunt run` reports
+        assert frame["settled"][i] == (m["settling_time_s"] is not None)
+        if m["settling_time_s"] is not None:
+            assert frame["settling_time_s"][i] == m["settling_time_s"]
+        # The same run without a hold: when it entered the band for the last time.
+        sc_data["settling"]["hold"] = 0.0
+        free = scenario_from_dict(sc_data)
+        enters = simulate(free, record_every=free.n_steps).metrics()["settling_time_s"]
+        expected = enters is not None and 60.0 - enters >= 15.0 - 1e-9
+        assert frame["settled"][i] == expected, (i, enters)
+        outcomes.add((enters is not None, expected))
+    # This seed has runs that settle, and runs in the band at the end but for < 15 s.
+    assert {(True, True), (True, False)} <= outcomes, frame["settling_time_s"]
+
+
 def test_grids_choices_hunter_counts_and_per_hunter_draws(tmp_path):
     data = {
         "runs": 2,
@@ -257,7 +288,7 @@ def test_diverged_and_invalid_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
         "seed": 0,
         "initial": {"kind": "none"},
         "overrides": SHORT,
-        # dt = 0.05 s puts the fast yaw pole outside RK4's stability region (docs/derivation.md).
+        # dt = 0.05 s puts the fast yaw pole outside RK4's stability region (ERRATA 10).
         "parameters": {
             "dt": {"dist": "grid", "values": [0.01, 0.05]},
             "gains.k": {"dist": "normal", "mean": 0.1, "std": 0.2},  # k <= 0 is invalid
@@ -266,21 +297,27 @@ def test_diverged_and_invalid_runs_are_recorded_and_the_sweep_goes_on(tmp_path):
     result = run(tmp_path, "a", data)
     frame = result.table
     k, dt = frame["param.gains.k"], frame["param.dt"]
-    expected = ["invalid" if ki <= 0 else ("failed" if d == 0.05 else "ok") for ki, d in zip(k, dt)]
+    expected = [
+        "invalid" if ki <= 0 else ("failed" if d == 0.05 else "ok")
+        for ki, d in zip(k, dt, strict=True)
+    ]
     assert frame["status"].tolist() == expected
     assert set(expected) == {"ok", "failed", "invalid"}  # this seed draws all three
     failed = frame[frame["status"] == "failed"]
     assert failed["failure"].str.contains("diverged").all()
     assert failed["failure"].str.contains("t = ").all()
     invalid = frame[frame["status"] == "invalid"]
-    for text, ki in zip(invalid["failure"], invalid["param.gains.k"]):
+    for text, ki in zip(invalid["failure"], invalid["param.gains.k"], strict=True):
         assert "k must be > 0" in text and repr(ki) in text
     assert not frame["settled"][frame["status"] != "ok"].any()
     assert failed["max_final_distance_error_m"].isna().all()
     s = result.summary
     counts = frame["status"].value_counts()
     assert (s["runs"], s["ok"], s["failed"], s["invalid"]) == (
-        12, counts["ok"], counts["failed"], counts["invalid"]
+        12,
+        counts["ok"],
+        counts["failed"],
+        counts["invalid"],
     )
     assert [f["run"] for f in s["failures"]] == frame.index[frame["status"] != "ok"].tolist()
 
@@ -351,9 +388,11 @@ def test_cli_sweep_without_spec(tmp_path, capsys):
                  "--workers", "0", "--quiet", "--threads", "1"])  # fmt: skip
     assert code == 0
     assert "3 runs" in capsys.readouterr().out
-    for name in ("runs.parquet", "summary.json", "sweep.json", "settling_hist.png"):
+    for name in ("runs.parquet", "summary.json", "sweep.json"):
         assert (out / name).is_file()
     frame = pq.read_table(out / "runs.parquet").to_pandas()
+    # The paper's gains settle none of these: no empty histogram is written.
+    assert frame["settled"].sum() == 0 and not (out / "settling_hist.png").exists()
     assert frame["t_final"].tolist() == [100.0] * 3
     assert main(["sweep", "--resume", str(out), "--workers", "0", "--quiet", "--threads", "1"]) == 0
     assert pq.read_table(out / "runs.parquet").to_pandas().equals(frame)
@@ -382,3 +421,37 @@ def test_cli_sweep_spec_and_errors(tmp_path, capsys):
     assert "parameters.x" in err and "'u'" in err
     assert main(["sweep", "no-such-scenario", "--out", str(tmp_path / "u")]) == 2
     assert "no-such-scenario" in capsys.readouterr().err
+
+
+def test_cli_sweep_gains_autopilot_and_every_file_listed(tmp_path, capsys):
+    out = tmp_path / "s"
+    code = main(["sweep", "paper-constant", "--gains", "tuned", "--autopilot", "model",
+                 "--runs", "2", "--out", str(out), "--workers", "0", "--threads", "1",
+                 "--quiet"])  # fmt: skip
+    assert code == 0
+    printed = capsys.readouterr().out
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["spec"]["overrides"] == {"gains": "tuned", "autopilot.kind": "model"}
+    frame = pq.read_table(out / "runs.parquet").to_pandas()
+    assert frame["gains"].tolist() == ["tuned", "tuned"]
+    plan = sweep.SweepPlan(sweep.spec_from_dict(manifest["spec"]), manifest["base_scenario"])
+    assert plan.sample(0)[1]["autopilot"]["kind"] == "model"
+    wrote = printed.splitlines()[-1]
+    files = sorted(p.name for p in out.iterdir() if p.is_file() and not p.name.startswith("."))
+    assert "settling_hist.png" in files or frame["settled"].sum() == 0
+    for name in files:
+        assert str(out / name) in wrote, (name, wrote)
+    assert f"2 chunks in {out / 'chunks'}" in wrote
+
+
+def test_with_choices_replaces_the_spec_preset_and_keeps_its_gain_overrides():
+    spec, base = make({"runs": 1, "seed": 0, "overrides": {"gains": "paper", "gains.k": 0.3}})
+    spec = sweep.with_choices(spec, gains="tuned", autopilot="pid")
+    _, data = sweep.SweepPlan(spec, base).sample(0)
+    from usvhunt.autopilot import GAIN_PRESETS
+
+    tuned = GAIN_PRESETS["tuned"]
+    assert data["gains"]["k"] == 0.3 and data["gains"]["heading"]["kd"] == tuned.heading.kd
+    assert data["autopilot"]["kind"] == "pid"
+    with pytest.raises(ConfigError, match="autopilot"):
+        sweep.with_choices(spec, autopilot="fuzzy")

@@ -5,6 +5,8 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import socket
+import sys
 import threading
 import time
 
@@ -12,6 +14,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from usvhunt import sweep
+from usvhunt.cli import main
 
 pytestmark = pytest.mark.slow
 
@@ -69,6 +72,88 @@ def test_unreachable_scheduler_is_a_config_error(tmp_path, monkeypatch):
     monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", 1.0)
     with pytest.raises(sweep.ConfigError, match=r"tcp://127\.0\.0\.1:9"):
         sweep.run_sweep(*spec_base(), tmp_path / "x", scheduler="tcp://127.0.0.1:9", figures=False)
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.fixture
+def silent_server():
+    """A plain TCP server on 127.0.0.1 that accepts connections and never says a word."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    server.settimeout(0.1)
+    accepted, stop = [], threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            try:
+                accepted.append(server.accept()[0])
+            except OSError:
+                continue
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    yield f"tcp://127.0.0.1:{server.getsockname()[1]}", accepted
+    stop.set()
+    thread.join()
+    for conn in accepted:
+        conn.close()
+    server.close()
+
+
+def closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]  # free once closed: nothing listens there
+
+
+def test_a_scheduler_address_that_is_no_dask_scheduler_fails_within_the_timeout(
+    tmp_path, monkeypatch, capsys, silent_server
+):
+    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", 1.0)
+    address, accepted = silent_server
+    for where, needle in ((address, "no Dask scheduler answered within 1 s"),
+                          (f"tcp://127.0.0.1:{closed_port()}", "cannot connect")):  # fmt: skip
+        out = tmp_path / "s"
+        t0 = time.monotonic()
+        code = main(["sweep", "paper-constant", "--scheduler", where, "--out", str(out), "--quiet"])
+        elapsed = time.monotonic() - t0
+        assert code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"usvhunt: error: --scheduler {where!r}"), err
+        assert needle in err[0]
+        assert elapsed < 5.0, f"{where}: {elapsed:.1f} s with a 1 s connect timeout"
+        assert not out.exists()
+    assert accepted, "the probe never reached the silent server"
+
+
+def test_a_dask_worker_is_not_taken_for_a_scheduler(tmp_path, cluster):
+    worker = next(iter(cluster.scheduler_info["workers"]))
+    with pytest.raises(sweep.ConfigError, match="not a Dask scheduler"):
+        sweep.run_sweep(*spec_base(), tmp_path / "w", scheduler=worker, figures=False)
+    assert not (tmp_path / "w").exists()
+
+
+def test_ctrl_c_on_a_local_cluster_stops_at_once_and_resumes(tmp_path):
+    """Ctrl-C (SIGINT to the process group, workers too): exit 130, one line, then resume."""
+    from tests.test_sweep_resume import LONG, interrupt_sweep
+
+    spec = tmp_path / "long.toml"
+    spec.write_text(LONG)
+    out = tmp_path / "s"
+    cmd = [sys.executable, "-m", "usvhunt", "sweep", str(spec), "--out", str(out),
+           "--workers", "2", "--chunk-size", "1", "--quiet"]  # fmt: skip
+    code, lines, elapsed = interrupt_sweep(cmd, out, group=True, after=1.0)
+    assert code == 130
+    assert len(lines) == 1 and lines[0].startswith("usvhunt: sweep interrupted;"), lines
+    # The cluster is closed before the exit (its workers killed, not waited for).
+    assert elapsed < 3.0, f"{elapsed:.2f} s from SIGINT to exit"
+    assert not list(out.rglob(".chunk-*")) and not (out / "runs.parquet").exists()
+    ref = tmp_path / "ref"
+    sweep.run_sweep(*sweep.load_spec(spec), ref, workers=0, threads=1, chunk_size=1, figures=False)
+    resumed = sweep.resume_sweep(out, workers=0, threads=1, figures=False)
+    assert resumed.computed >= 1
+    assert table(out).equals(table(ref))
 
 
 def test_worker_killed_mid_sweep_still_gives_the_complete_table(tmp_path, cluster):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -74,3 +75,58 @@ def test_interrupted_sweep_resumes_to_the_uninterrupted_table(tmp_path, referenc
     assert pq.read_table(out / "runs.parquet").equals(ref)
     result = sweep.resume_sweep(out, workers=0, threads=1, figures=False)
     assert (result.computed, result.skipped) == (0, 30)
+
+
+LONG = """base = "paper-constant"
+runs = 4
+seed = 8
+[overrides]
+t_final = 3000.0
+"""  # chunks of two runs of 3e5 steps: a SIGINT lands inside the compiled kernel
+
+
+def interrupt_sweep(cmd, out, *, group: bool, after: float = 0.5):
+    """Start ``cmd``, SIGINT it ``after`` s after its manifest appears; return the outcome.
+
+    ``group``: signal the whole process group, as Ctrl-C at a terminal does (Dask's worker
+    processes included). Returns (exit code, stderr lines, seconds from signal to exit).
+    """
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not (out / "sweep.json").exists():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the sweep never started"
+        time.sleep(0.005)
+    time.sleep(after)
+    assert proc.poll() is None, "the sweep ended before the signal"
+    sent = time.monotonic()
+    if group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    elapsed = time.monotonic() - sent
+    lines = [x for x in err.splitlines() if not x.startswith("usvhunt: compiling")]
+    return proc.returncode, lines, elapsed
+
+
+def test_sigint_inside_a_kernel_stops_within_a_second_and_resumes(tmp_path):
+    spec = tmp_path / "long.toml"
+    spec.write_text(LONG)
+    ref = tmp_path / "ref"
+    s, b = sweep.load_spec(spec)
+    sweep.run_sweep(s, b, ref, workers=0, threads=1, chunk_size=2, figures=False)
+    out = tmp_path / "s"
+    cmd = [sys.executable, "-m", "usvhunt", "sweep", str(spec), "--out", str(out),
+           "--workers", "0", "--threads", "1", "--chunk-size", "2", "--quiet"]  # fmt: skip
+    code, lines, elapsed = interrupt_sweep(cmd, out, group=True)
+    assert code == 130
+    assert len(lines) == 1 and lines[0].startswith("usvhunt: sweep interrupted;"), lines
+    assert f"usvhunt sweep --resume {out}" in lines[0]
+    assert elapsed < 2.0, f"{elapsed:.2f} s from SIGINT to exit"
+    # Nothing half-written: no temporary chunk, no table, no figure.
+    assert {p.name for p in out.iterdir()} <= {".sweep.lock", "chunks", "sweep.json"}
+    assert not list(out.rglob(".chunk-*"))
+    assert main(["sweep", "--resume", str(out), "--workers", "0", "--threads", "1", "--quiet"]) == 0
+    assert pq.read_table(out / "runs.parquet").equals(pq.read_table(ref / "runs.parquet"))

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
+import usvhunt
 from usvhunt.cli import main
 
 TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial.md"
@@ -42,6 +43,10 @@ def test_every_code_block_runs(tmp_path, monkeypatch, capsys):
         plt.close("all")
     out = capsys.readouterr().out
     assert "settling time" in out  # `usvhunt run` printed its summary
+    # as section 1 says: `list` names every built-in, and the paper-gains run points to tuned
+    missing = [name for name in usvhunt.BUILTINS if name not in out]
+    assert not missing, f"`usvhunt list` did not print {missing}"
+    assert "--gains tuned" in out
     for path in (
         "results/constant/metrics.json",
         "results/four/trajectory.nc",

@@ -119,10 +119,14 @@ def _legend_handles(n: int) -> list:
     ]
 
 
+#: Smallest frame [px]; frames under LEGEND_MIN_SIZE have no legend (it would not be legible).
+MIN_SIZE, LEGEND_MIN_SIZE = 128, 200
+
+
 def _legend_layout(n: int, size: int) -> tuple[int, int]:
-    """Columns and rows of the legend strip under the axes for ``n`` hunters."""
+    """Columns and rows of the legend strip under the axes for ``n`` hunters (0 rows: none)."""
     ncol = max(2, min(6, size // 110))
-    return ncol, math.ceil((n + 3) / ncol)
+    return ncol, (math.ceil((n + 3) / ncol) if size >= LEGEND_MIN_SIZE else 0)
 
 
 def _draw(ax, scenario: Scenario, t: float, now: np.ndarray, trail: np.ndarray, limits) -> None:
@@ -157,10 +161,15 @@ def _draw(ax, scenario: Scenario, t: float, now: np.ndarray, trail: np.ndarray, 
     ax.grid(alpha=0.3)
     ax.set_xlabel("x [m]", labelpad=1)
     ax.set_ylabel("y [m]")
-    ax.set_title(f"{scenario.name}    t = {t:6.1f} s", fontsize="medium", family="monospace")
     fig = ax.figure
     size = round(fig.get_figwidth() * fig.dpi)
-    ncol, _ = _legend_layout(n, size)
+    ax.set_title(
+        f"{scenario.name}  t = {t:6.1f} s", family="monospace",
+        fontsize="medium" if size >= 400 else "x-small",
+    )  # fmt: skip
+    ncol, rows = _legend_layout(n, size)
+    if rows == 0:
+        return
     # Anchored in figure pixels under the x label, whatever the axes' height.
     top = ax.get_position().y0 - 34 / size
     ax.legend(
@@ -256,7 +265,7 @@ def render_frames(
     ``progress(done, total)`` after each frame.
     """
     check_positive("trail", trail)
-    check_integer("size", size, 64)  # pixels
+    check_integer("size", size, MIN_SIZE)  # pixels
     idx, views = frame_plan(result, fps=fps, speed=speed, view=view)
     sc = result.scenario
     poses = np.concatenate([result.hunters[..., :3], result.invader[:, None, :3]], axis=1)
@@ -290,25 +299,49 @@ def animate(
 
     An ``.mp4`` needs ffmpeg on the PATH; without it the animation is written as a GIF
     beside it (same name, ``.gif``). Returns the path written. Options as in
-    :func:`render_frames`; a GIF takes at most :data:`GIF_MAX_FPS`.
+    :func:`render_frames`; a GIF takes at most :data:`GIF_MAX_FPS`. All options are
+    checked (:func:`check_animation_options`) before the first frame is drawn.
+    """
+    out = check_animation_options(out, fps=fps, speed=speed, trail=trail, size=size, view=view)
+    opts = {"fps": fps, "speed": speed, "trail": trail, "size": size, "view": view}
+    frames = render_frames(result, **opts, progress=progress)
+    if out.suffix.lower() == ".mp4":
+        _write_mp4(frames, out, fps=fps, size=size)
+    else:
+        _write_gif(frames, out, fps=fps)
+    return out
+
+
+def check_animation_options(
+    out: str | Path,
+    *,
+    fps: float = 15.0,
+    speed: float = 10.0,
+    trail: float = 30.0,
+    size: int = 480,
+    view: str = "follow",
+) -> Path:
+    """Check the options of :func:`animate` before anything is simulated or drawn.
+
+    Returns the path that will be written (``.mp4`` becomes ``.gif`` without ffmpeg);
+    raises :class:`ConfigError` naming the first bad option.
     """
     out = Path(out)
     suffix = out.suffix.lower()
     if suffix not in FORMATS:
         raise ConfigError(f"out: animation file must end in .gif or .mp4, got {str(out)!r}")
     if suffix == ".mp4" and not ffmpeg_available():
-        out = out.with_suffix(".gif")
-        suffix = ".gif"
+        out, suffix = out.with_suffix(".gif"), ".gif"
+    check_positive("fps", fps)
+    check_positive("speed", speed)
+    check_positive("trail", trail)
+    check_integer("size", size, MIN_SIZE)  # pixels
+    if view not in ("follow", "fixed"):
+        raise ConfigError(f"view must be 'follow' or 'fixed', got {view!r}")
     if suffix == ".mp4" and size % 2:
         raise ConfigError(f"size must be even for MP4 (H.264), got {size!r}")
     if suffix == ".gif":
         _check_gif_fps(fps)
-    opts = {"fps": fps, "speed": speed, "trail": trail, "size": size, "view": view}
-    frames = render_frames(result, **opts, progress=progress)
-    if suffix == ".mp4":
-        _write_mp4(frames, out, fps=fps, size=size)
-    else:
-        _write_gif(frames, out, fps=fps)
     return out
 
 

@@ -132,8 +132,8 @@ def _tuned_hint(args: argparse.Namespace, sc, metrics: dict, out: str) -> str | 
             f"(criterion held for the last {tuned['final_hold_s']:.2f} s)"
         )
     return (
-        f"note: the paper's printed gains do not settle in {sc.t_final:g} s (the heading loop "
-        f"is over-damped, docs/gains.md);\n      {found}:\n      {shlex.join(command)}"
+        f"note: the paper's printed gains do not settle this run in {sc.t_final:g} s "
+        f"(docs/errata.md §10 says why);\n      {found}:\n      {shlex.join(command)}"
     )
 
 
@@ -480,7 +480,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_int,
         help="numba threads per chunk (default: all cores in-process, 1 per Dask worker)",
     )
-    p.add_argument("--chunk-size", type=_positive_int, help="runs per chunk")
+    p.add_argument(
+        "--chunk-size",
+        type=_positive_int,
+        help="runs per chunk (default: about four chunks per worker, at most 1000)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)

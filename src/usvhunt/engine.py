@@ -128,7 +128,8 @@ POSITION_BOUND = 1.0e9
 #: that :func:`usvhunt.simulation.check_run_size` lets through; keeps the int64 step
 #: arithmetic of the kernels from overflowing.
 MAX_STEP = 2**62
-#: A hunter closer than this (m) to the invader makes the bearing undefined (ERRATA 3).
+#: A hunter closer than this (m) to the invader makes the bearing undefined
+#: (docs/errata.md, 3).
 MIN_RANGE = 1.0e-9
 N_STATE, N_SIGNALS, N_INPUTS, N_ENV = len(STATE), len(SIGNALS), 2, len(ENV)
 N_INVADER_SIGNALS = len(INVADER_SIGNALS)
@@ -1129,18 +1130,59 @@ def _screen_lanes(xs, ps, ks, qs, flags):
 
 
 @_jit.part(inline=True)
+def _sound(x, y, psi, u, v, r, z_u, z_psi, vx, vy):
+    """Whether a vehicle is finite and within the bounds (NaN compares false: not sound).
+
+    Branch-free (``&``), the common case of :func:`_check` in a few vector compares.
+    """
+    inside = (abs(x) <= POSITION_BOUND) & (abs(y) <= POSITION_BOUND)
+    slow = (abs(u) <= DIVERGENCE_BOUND) & (abs(v) <= DIVERGENCE_BOUND)
+    slow = slow & (abs(r) <= DIVERGENCE_BOUND) & (abs(vx) <= DIVERGENCE_BOUND)
+    slow = slow & (abs(vy) <= DIVERGENCE_BOUND)
+    finite = (abs(psi) < math.inf) & (abs(z_u) < math.inf) & (abs(z_psi) < math.inf)
+    return inside & slow & finite
+
+
+@_jit.part(inline=True)
 def _check(hs, p, ks, qs):
+    """:func:`_check_exact` after a step, with a fast path for the common sound state."""
+    ok = _sound(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], qs[0, 0], qs[0, 1])
+    for i in range(hs.shape[0]):
+        ok = ok & _sound(
+            hs[i, 0], hs[i, 1], hs[i, 2], hs[i, 3], hs[i, 4], hs[i, 5], hs[i, 6], hs[i, 7],
+            ks[0, i, 0], ks[0, i, 1],
+        )  # fmt: skip
+        dx = p[0] - hs[i, 0]
+        dy = p[1] - hs[i, 1]
+        ok = ok & (dx * dx + dy * dy >= MIN_RANGE * MIN_RANGE)
+    if ok:
+        return OK, 0
+    return _check_exact(hs, p, ks, qs)
+
+
+@_jit.part
+def _check_exact(hs, p, ks, qs):
     """(code, vehicle) after a step: the divergence screen of one scenario.
 
     ``hs`` (N, 8) and ``p`` (8,) are the states after the step; ``ks`` (4, N, 8) and
     ``qs`` (4, 8) the step's RK4 stages, the first of which holds every vehicle's
     ground velocity at the step's start (for a kinematic hunter its only velocity).
-    In this order: a non-finite hunter state (DIVERGED, hunter); the invader non-finite
-    or runaway (DIVERGED, −1) — checked before the hunters' bounds, because hunters that
-    chase a runaway invader run away with it; a hunter beyond POSITION_BOUND or faster
-    than DIVERGENCE_BOUND (DIVERGED, hunter); a hunter within MIN_RANGE of the invader
-    (ON_INVADER, hunter). (OK, 0) otherwise.
+    In this order, so that the vehicle named is the one that ran away first:
+
+    1. the invader beyond POSITION_BOUND or faster than DIVERGENCE_BOUND (DIVERGED, −1):
+       hunters chasing it run away with it, and its own motion cannot run away because
+       of the hunters (a prescribed invader ignores them, an evasive one takes only a
+       direction from them);
+    2. a non-finite hunter state (DIVERGED, hunter);
+    3. a non-finite invader state (DIVERGED, −1) — after 2, as an evasive invader turns
+       non-finite with the hunters it flees;
+    4. a hunter beyond POSITION_BOUND or faster than DIVERGENCE_BOUND (DIVERGED,
+       hunter), or within MIN_RANGE of the invader (ON_INVADER, hunter).
+
+    (OK, 0) otherwise. Comparisons with NaN are false, so 1 and 4 pass NaN to 2 and 3.
     """
+    if _runaway(p[0], p[1], p[3], p[4], p[5], qs[0, 0], qs[0, 1]):
+        return DIVERGED, -1
     for i in range(hs.shape[0]):
         for c in range(hs.shape[1]):
             if not math.isfinite(hs[i, c]):
@@ -1148,8 +1190,6 @@ def _check(hs, p, ks, qs):
     for c in range(p.shape[0]):
         if not math.isfinite(p[c]):
             return DIVERGED, -1
-    if _runaway(p[0], p[1], p[3], p[4], p[5], qs[0, 0], qs[0, 1]):
-        return DIVERGED, -1
     for i in range(hs.shape[0]):
         if _runaway(hs[i, 0], hs[i, 1], hs[i, 3], hs[i, 4], hs[i, 5], ks[0, i, 0], ks[0, i, 1]):
             return DIVERGED, i
@@ -1167,6 +1207,11 @@ def _check_lane(xs, ps, ks, qs, lane):
     ``xs`` (8, N, L), ``ps`` (L, n_p), ``ks`` (4, 8, N, L), ``qs`` (4, L, n_p).
     """
     n = xs.shape[1]
+    if _runaway(
+        ps[lane, 0], ps[lane, 1], ps[lane, 3], ps[lane, 4], ps[lane, 5],
+        qs[0, lane, 0], qs[0, lane, 1],
+    ):  # fmt: skip
+        return DIVERGED, -1
     for i in range(n):
         for c in range(N_STATE):
             if not math.isfinite(xs[c, i, lane]):
@@ -1174,11 +1219,6 @@ def _check_lane(xs, ps, ks, qs, lane):
     for c in range(ps.shape[1]):
         if not math.isfinite(ps[lane, c]):
             return DIVERGED, -1
-    if _runaway(
-        ps[lane, 0], ps[lane, 1], ps[lane, 3], ps[lane, 4], ps[lane, 5],
-        qs[0, lane, 0], qs[0, lane, 1],
-    ):  # fmt: skip
-        return DIVERGED, -1
     for i in range(n):
         if _runaway(
             xs[0, i, lane], xs[1, i, lane], xs[3, i, lane], xs[4, i, lane], xs[5, i, lane],

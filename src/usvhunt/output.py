@@ -84,8 +84,8 @@ def check_output_dir(
     Refused with one :class:`ConfigError` naming ``option`` and the path: an existing
     file; a directory that is not empty (unless ``force``); with ``force``, a non-empty
     directory without ``marker`` (a file an earlier usvhunt command wrote there), so that
-    ``--force`` never deletes a directory usvhunt did not make; a path that cannot be
-    created or written. Returns the path.
+    ``--force`` never deletes a directory usvhunt did not make, nor the current directory;
+    a path that cannot be created or written. Returns the path.
     """
     path = Path(path)
     if path.exists() and not path.is_dir():
@@ -99,6 +99,12 @@ def check_output_dir(
             raise ConfigError(
                 f"{option} {str(path)!r}: directory is not empty; choose a new directory, "
                 f"or add --force to replace it whole"
+            )
+        here = Path.cwd().resolve()
+        if not empty and (here == path.resolve() or path.resolve() in here.parents):
+            raise ConfigError(
+                f"{option} {str(path)!r}: is or holds the current directory; --force would "
+                f"delete it under you, run from elsewhere"
             )
         if not empty and not (path / marker).is_file():
             raise ConfigError(

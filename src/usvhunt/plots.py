@@ -51,11 +51,6 @@ def hunter_styles(n: int) -> list[dict]:
     return [{"color": palette[i % 18], "ls": _STYLES[(i // 9) % 4]} for i in range(n)]
 
 
-def _colors(n: int) -> list:
-    """Hunter colours only (see :func:`hunter_styles`)."""
-    return [s["color"] for s in hunter_styles(n)]
-
-
 def hull_outline(x: float, y: float, psi: float, scale: float = 1.0) -> np.ndarray:
     """Earth-frame corners of the hull polygon at pose (x, y, ψ), shape (5, 2)."""
     c, s = np.cos(psi), np.sin(psi)
@@ -228,6 +223,8 @@ def plot_headings(result, axes=None):
         h -= 2 * np.pi * np.round((h[-1] - course[-1]) / (2 * np.pi))
         axes[0].plot(result.time, h, **styles[i], lw=1.2, label=f"hunter {i}")
         diff = (psi[:, i] - result.invader_course + np.pi) % (2 * np.pi) - np.pi
+        # Break the line where the wrapped difference jumps across ±π (no vertical strokes).
+        diff[1:][np.abs(np.diff(diff)) > np.pi] = np.nan
         axes[1].plot(result.time, diff, **styles[i], lw=1.2)
     axes[0].plot(result.time, course, color=INVADER_COLOR, lw=2, ls="--", label="invader course")
     axes[0].set_ylabel(r"$\psi$ [rad]")

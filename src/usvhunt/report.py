@@ -34,10 +34,10 @@ figcaption { font-size: .9em; color: #555; }
    box turns its label into a full-window overlay showing the same image. */
 input.zoom { position: absolute; opacity: 0; pointer-events: none; }
 input.zoom:checked + label { position: fixed; inset: 0; z-index: 10; margin: 0;
-  background: rgba(20, 20, 20, .92); display: flex; align-items: center;
+  background: rgb(20, 20, 20); display: flex; align-items: center;
   justify-content: center; cursor: zoom-out; }
-input.zoom:checked + label img { width: auto; height: auto; max-width: 98vw;
-  max-height: 98vh; background: #fff; cursor: zoom-out; }
+input.zoom:checked + label img { width: 98vw; height: 98vh; max-width: none;
+  object-fit: contain; border: 0; cursor: zoom-out; }
 input.zoom:focus-visible + label img { outline: 3px solid #1f77b4; }
 """
 

@@ -537,7 +537,8 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
     The dict is validated as JSON (pydantic's strict JSON mode accepts tables for
     dataclasses and arrays for tuples, which its strict Python mode does not); inf and NaN
     pass through JSON and are refused by the dataclasses' own checks. Raises
-    :class:`ConfigError` listing every problem, each with its field path.
+    :class:`ConfigError` naming the field path and value of every problem: one line for
+    one problem, else a header line and one indented line per problem.
     """
     try:
         if not isinstance(data, dict):
@@ -556,7 +557,10 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
         return _ADAPTER.validate_json(text, strict=True)
     except pydantic.ValidationError as exc:
         lines = [_format_error(e) for e in exc.errors()]
-        raise ConfigError(f"{source}: invalid scenario\n  " + "\n  ".join(lines)) from None
+        if len(lines) == 1:  # the usual case: one line, "file: field: problem (got value)"
+            raise ConfigError(f"{source}: {lines[0]}") from None
+        head = f"{source}: invalid scenario ({len(lines)} problems)\n  "
+        raise ConfigError(head + "\n  ".join(lines)) from None
     except ConfigError as exc:  # raised outside pydantic's validators
         raise ConfigError(f"{source}: {exc}") from None
 

@@ -3,13 +3,22 @@
 :func:`simulate` runs one :class:`~usvhunt.scenario.Scenario` and returns a
 :class:`SimulationResult`. :func:`run_batch` runs many scenarios that share one kernel
 configuration, hunter count and time grid, serially or with threads, and is what the
-sweeps build on. Both raise :class:`~usvhunt.errors.SimulationDiverged` (or report it per
+sweeps build on; :class:`BatchStepper` advances such a batch call by call (the RL
+environments). All raise :class:`~usvhunt.errors.SimulationDiverged` (or report it per
 run) naming the time and the vehicle when a run blows up.
 
+Safety: every argument is checked here before it reaches a compiled kernel
+(:func:`check_arrays`; ConfigError naming the argument and the value), and the kernels
+check their buffer sizes again, so no input can make them write out of bounds. A run
+too large for memory or time is refused up front (:func:`check_run_size`). The compiled
+loop runs in pieces of about :data:`PIECE_SECONDS`, so Ctrl-C (KeyboardInterrupt) stops
+a run within a fraction of a second; how a run is split changes no bit of its results.
+
 Why dt = 0.01 s by default: with the paper's heading gains the yaw loop has a fast pole
-near −117 1/s (ERRATA 10); fixed-step RK4 is stable for λ·dt > −2.79, so dt must stay
-below about 0.024 s. dt = 0.01 s leaves a margin and puts the integration error far below
-the plotted scales (tests compare with scipy's solve_ivp at tight tolerance).
+near −117 1/s (docs/errata.md, 10); fixed-step RK4 is stable for λ·dt > −2.79, so dt
+must stay below about 0.024 s. dt = 0.01 s leaves a margin and puts the integration
+error far below the plotted scales (tests compare with scipy's solve_ivp at tight
+tolerance).
 """
 
 from __future__ import annotations
@@ -185,11 +194,14 @@ RECORD_BYTES_PER_HUNTER = 8 * (len(STATE) + len(SIGNALS))
 RECORD_BYTES_PER_RUN = 8 * len(INVADER_RECORD)
 #: The largest share of the available memory the records of one call may take.
 RECORD_MEMORY_FRACTION = 0.5
+#: Records up to this size [bytes] are allowed without asking for the available memory.
+SMALL_RECORD_BYTES = 64 * 2**20
 #: The throughput :func:`check_run_size` assumes for its time estimate: hunter-steps per
-#: second per worker thread. A deliberately low figure: on one 2020s x86 core the
-#: per-scenario kernel does 6–10·10⁶ hunter-steps/s on the paper's configuration and
-#: about 2·10⁶ on the slowest built-in (``ring-12``, whose safety filter costs N² per
-#: hunter; ``usvhunt bench`` measures a machine).
+#: second per worker thread, a deliberately low figure. Measured with the per-scenario
+#: kernel on one thread of a busy 2-core development machine (30 s runs, CPU time): from
+#: 1.3·10⁶ (``paper-disturbed``, with its multisine disturbance) and 1.6·10⁶
+#: (``evasive``) to 3.8·10⁶ (``ring-12``); ``usvhunt bench`` measures a machine, and the
+#: lane kernel is 2–3× faster.
 THROUGHPUT_HUNTER_STEPS = 1.0e6
 #: The longest run (estimated at :data:`THROUGHPUT_HUNTER_STEPS`) that is attempted [s]:
 #: one day. Longer runs are refused with their estimate; split them, or raise this
@@ -199,7 +211,10 @@ MAX_RUN_SECONDS = 86_400.0
 
 @dataclass(frozen=True)
 class RunSize:
-    """What :func:`check_run_size` estimated: record memory [bytes] and run time [s]."""
+    """What :func:`check_run_size` estimated: record memory [bytes] and run time [s].
+
+    ``available_bytes`` is −1 when the records were small enough not to ask.
+    """
 
     records: int
     record_bytes: int
@@ -228,7 +243,13 @@ def _human_seconds(seconds: float) -> str:
 
 
 def check_run_size(
-    *, batch: int, hunters: int, n_steps: int, record_every: int | None, workers: int = 1
+    *,
+    batch: int,
+    hunters: int,
+    n_steps: int,
+    record_every: int | None,
+    workers: int = 1,
+    input_bytes: int = 0,
 ) -> RunSize:
     """Refuse, before anything is allocated, a run that cannot fit in memory or time.
 
@@ -238,35 +259,48 @@ def check_run_size(
     ((R, B, N, 15) + (R, B, 5) float64) would take more than
     :data:`RECORD_MEMORY_FRACTION` of :func:`available_memory`, or when the run would
     take longer than :data:`MAX_RUN_SECONDS` at :data:`THROUGHPUT_HUNTER_STEPS` per
-    worker; the message gives the GiB or the time needed. Returns the estimate.
+    worker; the message gives the GiB or the time needed. ``input_bytes`` adds the
+    per-step input tables built before the run (a sampled invader's velocities, the
+    sensing noise) to the memory needed. Returns the estimate.
     """
     _check_int("batch", batch, 1)
     _check_int("hunters", hunters, 1)
     _check_int("n_steps", n_steps, 0)
     _check_int("workers", workers, 1)
+    _check_int("input_bytes", input_bytes, 0)
     if record_every is not None:
         _check_int("record_every", record_every, 1)
     every = max(int(n_steps), 1) if record_every is None else int(record_every)
     records = _n_records(int(n_steps), every)
     per_sample = int(batch) * (int(hunters) * RECORD_BYTES_PER_HUNTER + RECORD_BYTES_PER_RUN)
-    need = records * per_sample
-    available = available_memory()
-    if need > RECORD_MEMORY_FRACTION * available:
-        raise ConfigError(
-            f"run too large: its records need {need / 2**30:.3g} GiB ({records} samples of "
-            f"{batch} run(s) x {hunters} hunter(s)), more than {RECORD_MEMORY_FRACTION:g} of "
-            f"the {available / 2**30:.3g} GiB of memory available; record less often "
-            f"(record_every = {record_every!r}) or run fewer steps (n_steps = {n_steps})"
-        )
+    need = records * per_sample + int(input_bytes)
+    # Asking the system costs ~0.1 ms, much more than a short advance() of an RL step.
+    available = available_memory() if need > SMALL_RECORD_BYTES else -1
     seconds = float(batch) * float(hunters) * float(n_steps)
     seconds /= THROUGHPUT_HUNTER_STEPS * int(workers)
+    problems, kinds = [], []
+    if available >= 0 and need > RECORD_MEMORY_FRACTION * available:
+        how = "first and last only" if record_every is None else f"every {record_every} steps"
+        tables = f" and {input_bytes / 2**30:.3g} GiB of input tables" if input_bytes else ""
+        kinds.append("large")
+        problems.append(
+            f"it needs {need / 2**30:.3g} GiB for its records ({records} samples, {how}, of "
+            f"{batch} run(s) x {hunters} hunter(s){tables}), more than "
+            f"{RECORD_MEMORY_FRACTION:g} of the {available / 2**30:.3g} GiB of memory available"
+        )
     if seconds > MAX_RUN_SECONDS:
+        kinds.append("long")
+        problems.append(
+            f"{n_steps} step(s) x {batch} run(s) x {hunters} hunter(s) would take about "
+            f"{_human_seconds(seconds)} at {THROUGHPUT_HUNTER_STEPS:.0e} hunter-steps/s per "
+            f"worker ({workers} worker(s)), more than the {MAX_RUN_SECONDS / 3600:g} h a run "
+            f"may take"
+        )
+    if problems:
         raise ConfigError(
-            f"run too long: {n_steps} step(s) x {batch} run(s) x {hunters} hunter(s) would "
-            f"take about {_human_seconds(seconds)} at {THROUGHPUT_HUNTER_STEPS:.0e} "
-            f"hunter-steps/s per worker ({workers} worker(s)), more than the "
-            f"{_human_seconds(MAX_RUN_SECONDS)} a run may take; use fewer steps (a larger dt "
-            f"or a shorter t_final) or fewer runs"
+            f"run too {' and too '.join(kinds)}: " + "; ".join(problems) + "; run fewer "
+            "steps (a larger dt or a shorter t_final), fewer runs, or record less often "
+            "(record_every)"
         )
     return RunSize(records, need, available, seconds)
 
@@ -405,7 +439,7 @@ def _check_reach(config: KernelConfig, arrays: BatchArrays, dt: float, last: int
                 f"the run needs {2 * last + 1} (t = {last * dt:g} s)"
             )
     if config.sensing == "kalman":
-        fixes = last // arrays.env[:, SENSE].astype(np.int64) + 1
+        fixes = last // np.maximum(arrays.env[:, SENSE], 1).astype(np.int64) + 1
         if arrays.noise.shape[1] < fixes.max():
             raise ConfigError(
                 f"noise: {arrays.noise.shape[1]} position fixes drawn, the run needs "
@@ -494,23 +528,39 @@ class BatchStepper:
         self.tol = np.array([tol_row[0], tol_row[1], hold_steps], dtype=float)
         self._observed = False  # whether the point at self.step has been observed
         self._broken = False
+        self._checked: tuple = ()  # the layout last checked (_check_state)
+
+    def _layout(self) -> tuple:
+        """What the layout checks of :meth:`_check_state` depend on, cheaply compared."""
+        w = self.work
+        arrays = (*(getattr(w, name) for name in _SHAPES), self.stats, self.status, self.tol)
+        return (id(w), *((id(a), a.shape, a.strides, a.dtype, a.flags.writeable)
+                         if isinstance(a, np.ndarray) else (id(a),) for a in arrays))  # fmt: skip
 
     def _check_state(self) -> None:
-        """The stepper's own buffers: a user may have replaced or reshaped them."""
-        check_arrays(self.kernel.config, self.work, values=False)
-        b = self.work.hunters.shape[0]
-        for name, a, shape, dtype in (
-            ("stats", self.stats, (b, len(STATS)), np.float64),
-            ("status", self.status, (b, len(STATUS)), np.int64),
-            ("tol", self.tol, (len(TOL),), np.float64),
-        ):
-            if not isinstance(a, np.ndarray) or a.shape != shape or a.dtype != dtype:
-                raise ConfigError(f"BatchStepper.{name} must be a {dtype.__name__} {shape} array")
-            if not a.flags.c_contiguous or not a.flags.writeable:
-                raise ConfigError(f"BatchStepper.{name} must be C-contiguous and writeable")
-        bad = ~np.isfinite(self.work.inputs)
-        if bad.any():
-            raise _first_bad("inputs", self.work.inputs, bad)
+        """The stepper's own buffers: a user may have replaced or reshaped them.
+
+        The layout is checked again only when it changed since the last check (an RL
+        step's advance() is a few tens of µs of compiled work).
+        """
+        layout = self._layout()
+        if layout != self._checked:
+            check_arrays(self.kernel.config, self.work, values=False)
+            b = self.work.hunters.shape[0]
+            for name, a, shape, dtype in (
+                ("stats", self.stats, (b, len(STATS)), np.float64),
+                ("status", self.status, (b, len(STATUS)), np.int64),
+                ("tol", self.tol, (len(TOL),), np.float64),
+            ):
+                if not isinstance(a, np.ndarray) or a.shape != shape or a.dtype != dtype:
+                    raise ConfigError(
+                        f"BatchStepper.{name} must be a {dtype.__name__} {shape} array"
+                    )
+                if not a.flags.c_contiguous or not a.flags.writeable:
+                    raise ConfigError(f"BatchStepper.{name} must be C-contiguous and writeable")
+            self._checked = layout
+        if not np.isfinite(self.work.inputs).all():
+            raise _first_bad("inputs", self.work.inputs, ~np.isfinite(self.work.inputs))
         _check_int("BatchStepper.step", self.step, 0, engine.MAX_STEP)
 
     def advance(
@@ -573,7 +623,7 @@ class BatchStepper:
         tail = (rec_h, rec_p, rec_s, self.stats, self.status)
         fixed = piece_steps is not None
         piece = int(piece_steps) if fixed else max(1, PIECE_START_WORK // (b * n))
-        previous = numba.get_num_threads()
+        previous = numba.get_num_threads() if parallel else 0
         try:
             if parallel:
                 numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
@@ -594,6 +644,8 @@ class BatchStepper:
                     break
                 if not fixed:  # aim the next piece at PIECE_SECONDS, at most 4x longer
                     piece = int(max(1, min(4 * m, m * PIECE_SECONDS / max(elapsed, 1e-6))))
+        except ConfigError:
+            raise  # refused by the kernel's own checks before it integrated anything
         except BaseException:
             self._broken = True
             raise
@@ -814,8 +866,12 @@ def simulate(
         raise ConfigError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     every = scenario.record_every if record_every is None else record_every
     _check_int("record_every", every, 1)
+    n = scenario.n_steps
+    tables = (2 * n + 1) * 16 if scenario.invader.model == "sampled" else 0
+    if scenario.sensing.kind == "kalman":
+        tables += (n // scenario.sensing.every(scenario.dt) + 1) * 16
     check_run_size(
-        batch=1, hunters=scenario.n_hunters, n_steps=scenario.n_steps, record_every=every
+        batch=1, hunters=scenario.n_hunters, n_steps=n, record_every=every, input_bytes=tables
     )
     out = run_batch(
         scenario.kernel_config(),

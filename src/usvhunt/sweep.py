@@ -18,7 +18,7 @@ Draw order inside run ``i`` (documented so a table can be reproduced by hand):
    p_p(0) + ρ (cos θ, sin θ) at rest. Parameters named ``hunters[..].x/y/psi`` win over them;
 5. the disturbance realisation (when the scenario has one), from the same generator.
 
-Runs are grouped by kernel configuration, hunter count, time grid and settling thresholds
+Runs are grouped by kernel configuration, hunter count, time grid and settling criterion
 before batching (array shapes differ between groups), integrated with
 :func:`usvhunt.simulation.run_batch` with ``record_every=None`` (no trajectories kept), and
 turned into one table row each. Finished chunks are written to ``DIR/chunks/`` as they
@@ -27,14 +27,23 @@ diverges is a row with ``status = "failed"`` and the reason from
 :func:`usvhunt.simulation.failure_reason`; a sampled parameter set that is not a valid
 scenario is a row with ``status = "invalid"`` and the validation message.
 
+Before anything runs or is written, the spec (strict types), the base with its fixed
+overrides, every parameter's values against its field, the options, the output directory,
+the sweep's size and the Dask scheduler are checked: a failed start leaves nothing behind.
+A sweep directory is locked (``flock``) while a process works in it, and every chunk carries
+the fingerprint of the manifest it belongs to, so a resume never merges another sweep's
+chunk. "Settled" is :func:`usvhunt.metrics.settling_time` with the scenario's hold, as in
+``usvhunt run``.
+
 Outputs: ``DIR/runs.parquet`` (one row per run), ``DIR/summary.json``, ``DIR/sweep.json``
-(the manifest that makes resuming possible) and figures (``settling_hist.png``,
-``success_vs_<parameter>.png``).
+(the manifest that makes resuming possible) and figures (``settling_hist.png`` when some run
+settled, ``success_vs_<parameter>.png`` with counts and 95 % Wilson intervals).
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import copy
 import fcntl
 import hashlib
@@ -42,10 +51,10 @@ import json
 import math
 import os
 import re
+import signal
 import tempfile
 import tomllib
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
@@ -266,7 +275,7 @@ def spec_from_dict(data: dict[str, Any], *, source: str = "sweep spec") -> Sweep
                 lines.append(f"{where}: {msg}")  # the message already shows the value
             else:
                 lines.append(f"{where}: {msg} (got {err.get('input')!r})")
-        raise ConfigError(f"{source}: invalid sweep spec\n  " + "\n  ".join(lines)) from None
+        raise ConfigError(f"{source}: invalid sweep spec: " + "; ".join(lines)) from None
 
 
 def is_spec_file(path: str | Path) -> bool:
@@ -936,8 +945,23 @@ class _Inline:
         for k, start, stop in todo:
             yield k, run_chunk(plan, start, stop, self.threads)
 
+    def abort(self) -> None:
+        pass
+
     def close(self) -> None:
         pass
+
+
+@contextlib.contextmanager
+def _running(runner: _Inline | _Dask) -> Iterator[_Inline | _Dask]:
+    """Close ``runner`` at the end; on Ctrl-C stop its workers at once first."""
+    try:
+        yield runner
+    except KeyboardInterrupt:
+        runner.abort()
+        raise
+    finally:
+        runner.close()
 
 
 def _probe_scheduler(address: str, timeout: float) -> None:
@@ -999,6 +1023,7 @@ class _Dask:
                 dashboard_address="127.0.0.1:0",  # any free port: 8787 may be taken
                 silence_logs=logging.ERROR,
                 env={"NUMBA_NUM_THREADS": str(max(1, threads)), "OMP_NUM_THREADS": "1"},
+                preload=[__name__],  # dask_setup below: Ctrl-C is for this process only
             )
             try:
                 self.client = Client(self.cluster)
@@ -1020,11 +1045,38 @@ class _Dask:
             # One call cancels all (not one round trip per future): an interrupt ends fast.
             executor.shutdown(wait=False)
 
+    def abort(self) -> None:
+        """On an interrupt: kill this process's LocalCluster workers (never a remote one's).
+
+        A graceful close waits for the chunk a worker is computing (seconds); the chunks'
+        results are worthless once the sweep stops, and finished chunks are on disk.
+        """
+        if self.cluster is None:
+            return
+        for nanny in list(getattr(self.cluster, "workers", {}).values()):
+            pid = getattr(getattr(nanny, "process", None), "pid", None)
+            if pid:
+                with contextlib.suppress(OSError):
+                    os.kill(pid, signal.SIGKILL)
+
     def close(self) -> None:
         if self.client is not None:
             self.client.close(timeout=CLOSE_TIMEOUT)
         if self.cluster is not None:
             self.cluster.close(timeout=CLOSE_TIMEOUT)
+
+
+def dask_setup(worker: Any) -> None:
+    """Dask preload hook, run in each LocalCluster worker process as it starts.
+
+    A Ctrl-C at a terminal sends SIGINT to the whole process group, workers included;
+    they ignore it (no traceback from each of them); this process, on seeing the
+    interrupt, kills them and closes the cluster (:meth:`_Dask.abort`).
+    """
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _runner(workers: int | None, scheduler: str | None, threads: int) -> _Inline | _Dask:
@@ -1191,7 +1243,7 @@ def _check_size(plan: SweepPlan, chunk_size: int) -> None:
         )
 
 
-@contextmanager
+@contextlib.contextmanager
 def _locked(out: Path) -> Iterator[None]:
     """Hold an exclusive lock on the sweep directory ``out`` (flock on ``out/.sweep.lock``).
 
@@ -1259,8 +1311,8 @@ def run_sweep(
     check_integer("chunk_size", chunk_size, 1)
     _check_size(plan, chunk_size)
     manifest = _manifest(plan, chunk_size)
-    runner = _runner(workers, scheduler, threads)  # connects: a dead scheduler writes nothing
-    try:
+    # Connect (or start the LocalCluster) first: a dead scheduler leaves nothing written.
+    with _running(_runner(workers, scheduler, threads)) as runner:
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -1269,8 +1321,6 @@ def run_sweep(
             _check_new_out(out)  # another process may have started a sweep here meanwhile
             write_json(out / MANIFEST, manifest)
             return _execute(plan, out, manifest, lambda: runner, progress, figures, resumed=False)
-    finally:
-        runner.close()
 
 
 class _ManifestModel(BaseModel):
@@ -1379,16 +1429,15 @@ def _execute(plan, out, manifest, make_runner, progress, figures, *, resumed) ->
     todo = [(k, s, e) for k, (s, e) in enumerate(bounds) if k not in done]
     computed = 0
     if todo:
+        # run_sweep made its runner before writing anything, and closes it; a resume
+        # starts one only when there is something to compute.
         runner = make_runner()
-        try:
+        with _running(runner) if resumed else contextlib.nullcontext(runner):
             for k, table in runner.run(plan, todo):
                 _write_chunk(out, k, table, fingerprint)
                 computed += 1
                 if progress is not None:
                     progress(table.num_rows)
-        finally:
-            if resumed:  # run_sweep made its runner before writing anything, and closes it
-                runner.close()
     tables = [pq.read_table(_chunk_path(out, k)) for k in range(len(bounds))]
     table = pa.concat_tables(tables)
     with atomic_path(out / "runs.parquet") as tmp:
@@ -1481,7 +1530,9 @@ def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    low = 0.0 if k == 0 else max(0.0, centre - half)  # exact ends (no 1e-17 rounding)
+    high = 1.0 if k == n else min(1.0, centre + half)
+    return low, high
 
 
 #: Units of hunter fields (the other tables' come from the scenario module's TOML comments).
@@ -1507,24 +1558,73 @@ def parameter_label(path: str) -> str:
     return f"{path} [{unit}]" if unit else path
 
 
-def _success_axes(ax, x, k: np.ndarray, n: np.ndarray, *, bars: bool) -> None:
-    """Success rate k/n at positions ``x`` with 95 % Wilson intervals and the counts."""
-    rate = k / n
-    lo, hi = np.array([wilson_interval(int(a), int(b)) for a, b in zip(k, n, strict=True)]).T
-    err = np.vstack([rate - lo, hi - rate])
+def success_by_parameter(frame: pd.DataFrame, plan: SweepPlan, name: str) -> pd.DataFrame:
+    """Settled fraction of the runs against the scalar parameter ``name``: the figure's data.
+
+    One row per distinct value (at most 12 distinct values, or strings and booleans:
+    ``value`` is that value) or per bin of equal count (ten bins between the deciles of the
+    drawn values: ``value`` is the bin's centre, ``low_edge``/``high_edge`` its edges).
+    Columns ``runs`` n, ``settled`` k, ``rate`` k/n, and ``ci_low``/``ci_high`` the 95 %
+    Wilson score interval (:func:`wilson_interval`). Runs without a value are left out.
+    """
+    import pandas as pd
+
+    col = frame[PARAM_PREFIX + name]
+    known = col.notna().to_numpy()
+    success = ((frame["status"] == "ok") & frame["settled"]).to_numpy()[known]
+    values = col[known]
+    rows = []
+    distinct = values.unique()
+    if len(distinct) <= 12 or plan.parameter_columns()[name] in ("string", "bool"):
+        for v in sorted(distinct, key=lambda v: (str(type(v)), v)):
+            sel = (values == v).to_numpy()
+            rows.append({"value": v, "low_edge": None, "high_edge": None,
+                         "runs": int(sel.sum()), "settled": int(success[sel].sum())})  # fmt: skip
+    else:
+        v = values.to_numpy(dtype=float)
+        edges = np.unique(np.quantile(v, np.linspace(0, 1, 11)))
+        which = np.clip(np.searchsorted(edges, v, "right") - 1, 0, len(edges) - 2)
+        for j in range(len(edges) - 1):
+            sel = which == j
+            if sel.any():
+                rows.append({"value": 0.5 * (edges[j] + edges[j + 1]), "low_edge": edges[j],
+                             "high_edge": edges[j + 1], "runs": int(sel.sum()),
+                             "settled": int(success[sel].sum())})  # fmt: skip
+    table = pd.DataFrame(rows, columns=["value", "low_edge", "high_edge", "runs", "settled"])
+    table["rate"] = table["settled"] / table["runs"]
+    ci = [wilson_interval(k, n) for k, n in zip(table["settled"], table["runs"], strict=True)]
+    table["ci_low"] = [lo for lo, _ in ci]
+    table["ci_high"] = [hi for _, hi in ci]
+    return table
+
+
+def _success_axes(ax, x, table: pd.DataFrame, *, bars: bool) -> None:
+    """Draw ``table`` (:func:`success_by_parameter`) at positions ``x``: rate, CI, counts."""
+    rate = table["rate"].to_numpy(dtype=float)
+    err = np.vstack([rate - table["ci_low"].to_numpy(), table["ci_high"].to_numpy() - rate])
+    err = np.maximum(err, 0.0)
     if bars:
         ax.bar(x, rate, color="tab:green", alpha=0.8, label="settled fraction")
     else:
         ax.plot(x, rate, "o-", color="tab:green", label="settled fraction")
     ax.errorbar(x, rate, yerr=err, fmt="none", ecolor="black", capsize=4, lw=1,
                 label="95 % Wilson interval")  # fmt: skip
-    for xi, yi, a, b in zip(x, hi, k, n, strict=True):
-        ax.annotate(f"{int(a)}/{int(b)}", (xi, yi), textcoords="offset points", xytext=(0, 4),
+    for xi, yi, k, n in zip(x, table["ci_high"], table["settled"], table["runs"], strict=True):
+        ax.annotate(f"{k}/{n}", (xi, yi), textcoords="offset points", xytext=(0, 4),
                     ha="center", va="bottom", fontsize=8)  # fmt: skip
     ax.set_ylim(0.0, 1.12)
     ax.set_ylabel("settled fraction of runs")
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.22), ncol=2, frameon=False, fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2, frameon=False, fontsize=8)
+
+
+def _figure_title(plan: SweepPlan) -> str:
+    """The base's name, with its gain preset unless the gains are swept."""
+    name = str(plan.base.get("name", "sweep"))
+    if any(p == "gains" or p.startswith("gains.") for p in plan.spec.parameters):
+        return name
+    label = scenario_from_dict(plan._base_overridden).gains_label
+    return f"{name}, {label} gains" if label != "custom" else f"{name}, custom gains"
 
 
 def sweep_figures(frame: pd.DataFrame, plan: SweepPlan, out: str | Path) -> list[Path]:
@@ -1545,7 +1645,7 @@ def sweep_figures(frame: pd.DataFrame, plan: SweepPlan, out: str | Path) -> list
     written = []
     success = ((frame["status"] == "ok") & frame["settled"]).to_numpy()
     settle = frame.loc[success, "settling_time_s"].to_numpy(dtype=float)
-    base = plan.base.get("name", "sweep")
+    base = _figure_title(plan)
     if settle.size:
         fig = Figure(figsize=(6.4, 4.2), layout="constrained")
         ax = fig.subplots()
@@ -1556,38 +1656,27 @@ def sweep_figures(frame: pd.DataFrame, plan: SweepPlan, out: str | Path) -> list
         ax.set_xlabel("settling time [s]")
         ax.set_ylabel("runs")
         ax.set_title(f"{base}: {settle.size} of {len(frame)} runs settled", fontsize=10)
-        ax.legend(frameon=False)
+        # Below the axes: a legend inside could hide a bar.
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), frameon=False, fontsize=8)
         written.append(save_figure(fig, out / "settling_hist.png"))
     for name in _scalar_parameters(plan):
-        col = frame[PARAM_PREFIX + name]
-        known = col.notna().to_numpy()
-        values = col[known]
-        if values.empty:
+        table = success_by_parameter(frame, plan, name)
+        if table.empty:
             continue
         fig = Figure(figsize=(6.4, 4.4), layout="constrained")
         ax = fig.subplots()
-        distinct = values.unique()
-        if len(distinct) <= 12 or plan.parameter_columns()[name] in ("string", "bool"):
-            labels = sorted(distinct, key=lambda v: (str(type(v)), v))
-            k = np.array([success[(col == v).to_numpy()].sum() for v in labels])
-            n = np.array([int((col == v).sum()) for v in labels])
-            x = np.arange(len(labels))
-            _success_axes(ax, x, k, n, bars=True)
-            ax.set_xticks(x, [f"{v:g}" if isinstance(v, float) else str(v) for v in labels])
+        if table["low_edge"].isna().all():  # one bar per value
+            x = np.arange(len(table))
+            _success_axes(ax, x, table, bars=True)
+            labels = [f"{v:g}" if isinstance(v, float) else str(v) for v in table["value"]]
+            ax.set_xticks(x, labels)
         else:
-            v = values.to_numpy(dtype=float)
-            edges = np.unique(np.quantile(v, np.linspace(0, 1, 11)))
-            which = np.clip(np.searchsorted(edges, v, "right") - 1, 0, len(edges) - 2)
-            ok = success[known]
-            keep = [j for j in range(len(edges) - 1) if (which == j).any()]
-            centres = np.array([0.5 * (edges[j] + edges[j + 1]) for j in keep])
-            k = np.array([ok[which == j].sum() for j in keep])
-            n = np.array([(which == j).sum() for j in keep])
-            _success_axes(ax, centres, k, n, bars=False)
-            for edge in edges:
+            _success_axes(ax, table["value"].to_numpy(dtype=float), table, bars=False)
+            for edge in {*table["low_edge"], *table["high_edge"]}:
                 ax.axvline(edge, color="0.85", lw=0.6, zorder=0)
         ax.set_xlabel(parameter_label(name))
-        ax.set_title(f"{base}: settled runs against {name} ({len(values)} runs)", fontsize=10)
+        runs = int(table["runs"].sum())
+        ax.set_title(f"{base}: settled runs against {name} ({runs} runs)", fontsize=10)
         safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
         written.append(save_figure(fig, out / f"success_vs_{safe}.png"))
     return written

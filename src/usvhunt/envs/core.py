@@ -51,6 +51,8 @@ with :class:`RewardWeights` (defaults w_l = 1 1/m², w_α = 1 1/rad², w_τ = 0.
 
 An episode ends by truncation at the scenario's ``t_final``, or by termination when the
 kernel reports a failure (a runaway or non-finite state, or a hunter on the invader).
+Stepping after either, or stepping or rendering before the first ``reset()``, raises
+:class:`EpisodeError` (a :class:`gymnasium.error.ResetNeeded`) saying which.
 """
 
 from __future__ import annotations
