@@ -280,7 +280,7 @@ def evasive_figures(out_dir: Path) -> None:
         )
         note(
             "4 evasive",
-            f"ratio {ratio:.1f}: captured / held to 200 s / median capture s",
+            f"ratio {ratio:.1f}: captured / settled (held >= 10 s to 200 s) / median capture s",
             f"{np.isfinite(caps).sum()}/{k}, {ends.sum()}/{k}, "
             f"{'-' if np.isnan(med[-1]) else f'{med[-1]:.1f}'}",
         )
@@ -289,7 +289,7 @@ def evasive_figures(out_dir: Path) -> None:
     plot_trajectories(res, ax=axes[0], outlines=3)
     axes[0].set_title(f"evasive built-in (ratio 0.3): captured at {cap:.1f} s", fontsize=10)
     axes[1].plot(ratios, frac, "o-", label="captured (criterion held 10 s)")
-    axes[1].plot(ratios, held, "s--", label="still held at t = 200 s")
+    axes[1].plot(ratios, held, "s--", label=f"settled: held the last {HOLD:g}+ s to t = 200 s")
     axes[1].set_xlabel("invader / hunter top speed")
     axes[1].set_ylabel(f"fraction of {k} random starts")
     axes[1].set_ylim(-0.05, 1.05)

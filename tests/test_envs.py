@@ -88,6 +88,7 @@ print(matplotlib.get_backend())
 """
 
 
+@pytest.mark.slow
 def test_check_env_defaults_in_a_headless_process():
     # The issue's exact call, in a process with no display and no MPLBACKEND: no exception;
     # each human-mode env warns once (check_env's own copy, then ours over four renders).

@@ -96,6 +96,7 @@ print(matplotlib.get_backend())
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", [None, "svg"])
 def test_import_and_drawing_leave_the_backend_alone(tmp_path, backend):
     # A library never selects a backend: drawing files must not resolve, change or even
@@ -180,6 +181,10 @@ def test_errors_legend_names_band_settling_and_capture():
     assert fig.axes[0].get_title() == "paper-constant: hunting errors"  # no key in the title
     late = drawn(plots.plot_errors(fake_result(settled_at=None)))
     assert "not settled by 40 s" in legend_texts(late)
+    # In the band from 35 s to the end is 5 s, short of the 10 s hold: not settled either.
+    short = drawn(plots.plot_errors(fake_result(settled_at=35.0)))
+    assert "not settled by 40 s" in legend_texts(short)
+    assert not any(t.startswith("settled") for t in legend_texts(short))
     cap = drawn(plots.plot_errors(fake_result("evasive", settled_at=None, capture_at=15.0)))
     assert any(t.startswith("captured 15.0 s") for t in legend_texts(cap))
     xs = [line.get_xdata()[0] for line in cap.axes[0].get_lines() if line.get_ls() == "-."]

@@ -193,7 +193,7 @@ def plot_errors(result, axes=None):
     for ax, half in zip(axes[:2], (tol.distance, tol.bearing), strict=True):
         ax.axhspan(-half, half, color="0.82", zorder=0, label=band)
         band = None  # one legend entry for both bands
-    settle = result.settling_time
+    settle = result.metrics()["settling_time_s"]  # as metrics.json reports it (with the hold)
     t_cap = capture_time(result)
     for j, ax in enumerate(axes[:2]):
         if settle is not None:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import operator
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -270,6 +271,14 @@ def check_run_size(
     _check_int("input_bytes", input_bytes, 0)
     if record_every is not None:
         _check_int("record_every", record_every, 1)
+    return _run_size(batch, hunters, n_steps, record_every, workers, input_bytes)
+
+
+def _run_size(
+    batch: int, hunters: int, n_steps: int, record_every: int | None, workers: int,
+    input_bytes: int,
+) -> RunSize:  # fmt: skip
+    """:func:`check_run_size` for arguments already checked."""
     every = max(int(n_steps), 1) if record_every is None else int(record_every)
     records = _n_records(int(n_steps), every)
     per_sample = int(batch) * (int(hunters) * RECORD_BYTES_PER_HUNTER + RECORD_BYTES_PER_RUN)
@@ -308,9 +317,13 @@ def check_run_size(
 # --- argument checks before anything reaches a compiled kernel -----------------------
 
 
+_BOOLS, _INTS, _REALS = (bool, np.bool_), (int, np.integer), (int, float, np.number)
+_SHAPE, _DTYPE = operator.attrgetter("shape"), operator.attrgetter("dtype")
+
+
 def _check_int(name: str, value: Any, minimum: int, maximum: int | None = None) -> None:
     """Raise ConfigError unless ``value`` is an integer (not a bool) in [minimum, maximum]."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+    if isinstance(value, _BOOLS) or not isinstance(value, _INTS):
         raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
     if value < minimum or (maximum is not None and value > maximum):
         bound = f"in [{minimum}, {maximum}]" if maximum is not None else f">= {minimum}"
@@ -319,7 +332,7 @@ def _check_int(name: str, value: Any, minimum: int, maximum: int | None = None) 
 
 def _check_real(name: str, value: Any, *, positive: bool = False) -> float:
     """Raise ConfigError unless ``value`` is a finite real number (> 0 if ``positive``)."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
+    if isinstance(value, _BOOLS) or not isinstance(value, _REALS):
         raise ConfigError(f"{name} must be a number, got {value!r}")
     if isinstance(value, complex | np.complexfloating) or not math.isfinite(value):
         raise ConfigError(f"{name} must be a finite real number, got {value!r}")
@@ -331,7 +344,7 @@ def _check_real(name: str, value: Any, *, positive: bool = False) -> float:
 def _check_bool(name: str, value: Any, *, optional: bool = False) -> None:
     if optional and value is None:
         return
-    if not isinstance(value, bool | np.bool_):
+    if not isinstance(value, _BOOLS):
         raise ConfigError(f"{name} must be true or false, got {value!r}")
 
 
@@ -375,8 +388,8 @@ def check_arrays(config: KernelConfig, arrays: Any, *, values: bool = True) -> t
             raise ConfigError(f"{name} must be a numpy array, got {type(a).__name__}")
         if a.dtype != np.float64:
             raise ConfigError(f"{name} must have dtype float64, got {a.dtype}")
-        want = "(" + ", ".join(map(str, shape)) + ")"
-        if a.ndim != len(shape):
+        want = "(" + ", ".join(map(str, shape)) + ")" if a.ndim != len(shape) else ""
+        if want:
             raise ConfigError(f"{name} must have shape {want}, got {a.shape}")
         for axis, (size, got) in enumerate(zip(shape, a.shape, strict=True)):
             if isinstance(size, int):
@@ -384,6 +397,7 @@ def check_arrays(config: KernelConfig, arrays: Any, *, values: bool = True) -> t
             else:
                 ok = sizes.setdefault(size, got) == got
             if not ok:
+                want = "(" + ", ".join(map(str, shape)) + ")"
                 raise ConfigError(
                     f"{name} must have shape {want}, got {a.shape} (axis {axis}; B = "
                     f"{sizes.get('B')} scenarios and N = {sizes.get('N')} hunters from hunters)"
@@ -528,14 +542,26 @@ class BatchStepper:
         self.tol = np.array([tol_row[0], tol_row[1], hold_steps], dtype=float)
         self._observed = False  # whether the point at self.step has been observed
         self._broken = False
-        self._checked: tuple = ()  # the layout last checked (_check_state)
+        # The layout last checked (_check_state): the copies made here are C-contiguous,
+        # writeable and laid out like the arrays just checked.
+        self._checked: tuple = self._layout()
 
-    def _layout(self) -> tuple:
-        """What the layout checks of :meth:`_check_state` depend on, cheaply compared."""
+    def _layout(self) -> tuple | None:
+        """What the layout checks of :meth:`_check_state` depend on, cheaply compared.
+
+        (The compiled entry points check every size again, so this only decides when to
+        repeat the checks that give the friendlier messages.)
+        """
         w = self.work
-        arrays = (*(getattr(w, name) for name in _SHAPES), self.stats, self.status, self.tol)
-        return (id(w), *((id(a), a.shape, a.strides, a.dtype, a.flags.writeable)
-                         if isinstance(a, np.ndarray) else (id(a),) for a in arrays))  # fmt: skip
+        arrays = (
+            w.hunters, w.invader, w.vessel, w.slots, w.law, w.gains, w.invader_par,
+            w.disturbance, w.inputs, w.env, w.estimate, w.noise, self.stats, self.status,
+            self.tol,
+        )  # fmt: skip
+        try:
+            return (id(w), *map(id, arrays), *map(_SHAPE, arrays), *map(_DTYPE, arrays))
+        except AttributeError:
+            return None  # not an array: the full check names it
 
     def _check_state(self) -> None:
         """The stepper's own buffers: a user may have replaced or reshaped them.
@@ -544,7 +570,7 @@ class BatchStepper:
         step's advance() is a few tens of µs of compiled work).
         """
         layout = self._layout()
-        if layout != self._checked:
+        if layout is None or layout != self._checked:
             check_arrays(self.kernel.config, self.work, values=False)
             b = self.work.hunters.shape[0]
             for name, a, shape, dtype in (
@@ -603,7 +629,7 @@ class BatchStepper:
         n_steps = int(n_steps)
         every = max(n_steps, 1) if record_every is None else int(record_every)
         _check_reach(self.kernel.config, w, self.dt, self.step + n_steps)
-        check_run_size(batch=b, hunters=n, n_steps=n_steps, record_every=every)
+        _run_size(b, n, n_steps, every, 1, 0)
         k = self.kernel
         lanes = use_lanes(k, b, lanes)
         if parallel:
