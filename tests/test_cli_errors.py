@@ -335,3 +335,52 @@ def test_sigint_stops_a_long_run_at_once_and_leaves_nothing(tmp_path, command):
         assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml", "out"]
     else:
         assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ["run", "bench"])
+def test_sigint_while_compiling_ends_at_once(tmp_path, command):
+    # An interrupt during numba's compilation can land in a callback LLVM makes into Python,
+    # where it used to be printed and swallowed, and the command ran on; it must end now.
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}  # empty: compiles
+    out = tmp_path / "out"
+    args = ["run", "paper-constant", "--out", str(out)]
+    if command == "bench":  # four kernels of one configuration: long compilations
+        args = ["bench", "--batch", "100", "--steps", "10"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "usvhunt", *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    first = proc.stderr.readline()  # printed when the first compilation starts
+    assert first.startswith("usvhunt: compiling kernels (first run"), first
+    # in numba's Python code (a KeyboardInterrupt), or in LLVM (the watcher ends the process)
+    time.sleep(10.0 if command == "bench" else 0.5)
+    t_int = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    try:
+        stdout, rest = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("still running 30 s after SIGINT")
+    stopped = time.perf_counter() - t_int
+    assert proc.returncode == 130 and stdout == "", rest
+    lines = rest.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("usvhunt: interrupted"), rest
+    assert ("nothing written" in lines[0]) == (command == "run")
+    assert stopped < 1.5, f"stopped {stopped:.2f} s after SIGINT"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cache"]
+
+
+def test_discard_pending_removes_writes_under_way(tmp_path):
+    from usvhunt.output import atomic_dir, atomic_path, discard_pending
+
+    with pytest.raises(SystemExit):
+        with atomic_dir(tmp_path / "d") as tmp, atomic_path(tmp_path / "f.txt") as f:
+            (tmp / "metrics.json").write_text("{}")
+            f.write_text("half")
+            discard_pending()  # what the process does before it ends at once
+            assert not tmp.exists() and not f.exists()
+            assert sorted(tmp_path.iterdir()) == []
+            raise SystemExit(130)
+    assert sorted(tmp_path.iterdir()) == []

@@ -481,6 +481,11 @@ def test_check_run_size_refuses_memory_and_time_with_the_numbers():
         check_run_size(batch=10**12, hunters=3, n_steps=10_000, record_every=None)
     with pytest.raises(ConfigError, match=r"and 1\.86e\+03 GiB of input tables"):
         check_run_size(batch=1, hunters=3, n_steps=10, record_every=1, input_bytes=2000 * 10**9)
+    # A sweep holds one chunk in memory at a time; its time is that of every run.
+    swept = check_run_size(batch=10**7, hunters=3, n_steps=1, record_every=None, chunk=1000)
+    assert swept.record_bytes == 2 * 1000 * (3 * 8 * 15 + 8 * 5)
+    with pytest.raises(ConfigError, match=r"run too long: .* x 10000000 run\(s\)"):
+        check_run_size(batch=10**7, hunters=3, n_steps=10**4, record_every=None, chunk=1000)
     # Spread over many workers the same sweep is within reach.
     assert check_run_size(batch=10**4, hunters=3, n_steps=10**4, record_every=None, workers=8)
     for bad in ({"batch": 0}, {"hunters": 2.0}, {"n_steps": -1}, {"record_every": 0},

@@ -38,7 +38,8 @@ class _CompileNotice:
 
     numba fires its ``numba:compile`` event only when a function is compiled, never when
     a kernel is loaded from the disk cache, so a warm run stays silent and the compiled
-    core never prints anything itself.
+    core never prints anything itself. ``depth`` counts the compilations under way
+    (they nest: a kernel compiles its parts).
     """
 
     shown = False
@@ -46,8 +47,13 @@ class _CompileNotice:
     def __init__(self, command: str) -> None:
         self.command = command
         self.started: float | None = None
+        self.depth = 0
+
+    def on_end(self) -> None:
+        self.depth -= 1
 
     def on_start(self) -> None:
+        self.depth += 1
         if self.started is None:
             self.started = time.perf_counter()
         if not _CompileNotice.shown:
@@ -70,9 +76,83 @@ class _CompileNotice:
                 notice.on_start()
 
             def on_end(self, ev) -> None:
-                pass
+                notice.on_end()
 
         return Listener()
+
+
+class _InterruptWhileCompiling:
+    """Ctrl-C during a compilation ends the process at once, leaving nothing half-written.
+
+    A KeyboardInterrupt raised while numba compiles can land in a callback that LLVM makes
+    into Python, where it is printed and swallowed, and the command then ran on for many
+    minutes; and LLVM's long passes do not return to Python for seconds. So SIGINT is also
+    written to a wake-up socket (:func:`signal.set_wakeup_fd`, done by the interpreter's C
+    handler, whatever the main thread is doing), and a watcher thread that reads it ends
+    the process when a compilation is under way: it removes the temporary outputs
+    (:func:`usvhunt.output.discard_pending`; nothing is written to a final name during a
+    compilation), prints one line and exits with 130. Outside compilations it does nothing
+    and the main thread's KeyboardInterrupt does the usual work.
+    """
+
+    def __init__(self, notice: _CompileNotice, message: str) -> None:
+        self.notice = notice
+        self.message = message
+        self.previous: int | None = None
+        self.sockets = None
+        self.thread = None
+        self.stopping = False
+
+    def __enter__(self) -> _InterruptWhileCompiling:
+        import signal
+        import socket
+        import threading
+
+        if threading.current_thread() is not threading.main_thread():
+            return self  # set_wakeup_fd works in the main thread only
+        self.sockets = socket.socketpair()
+        for s in self.sockets:
+            s.setblocking(False)
+        self.previous = signal.set_wakeup_fd(self.sockets[1].fileno(), warn_on_full_buffer=False)
+        self.thread = threading.Thread(target=self._watch, daemon=True, name="usvhunt-sigint")
+        self.thread.start()
+        return self
+
+    def _watch(self) -> None:
+        import select
+        import signal
+
+        reader = self.sockets[0]
+        while True:
+            try:
+                select.select([reader], [], [])
+                data = reader.recv(64)
+            except (OSError, ValueError):
+                return
+            if not data or self.stopping:
+                return
+            if signal.SIGINT in data and self.notice.depth > 0:
+                from .output import discard_pending
+
+                discard_pending()
+                sys.stderr.write(f"usvhunt: interrupted while compiling{self.message}\n")
+                sys.stderr.flush()
+                os._exit(EXIT_INTERRUPTED)
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        if self.sockets is None:
+            return
+        signal.set_wakeup_fd(self.previous if self.previous is not None else -1)
+        self.stopping = True
+        try:
+            self.sockets[1].send(b"\0")  # wake the watcher so that it ends
+        except OSError:
+            pass
+        self.thread.join(timeout=1.0)
+        for s in self.sockets:
+            s.close()
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -578,7 +658,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         listener = notice.listener()
         event.register("numba:compile", listener)
         try:
-            return args.func(args)
+            if args.command == "sweep":  # the sweep keeps its own interrupt bookkeeping
+                return args.func(args)
+            with _InterruptWhileCompiling(notice, _nothing_written(args)):
+                return args.func(args)
         finally:
             event.unregister("numba:compile", listener)
     except SimulationDiverged as exc:

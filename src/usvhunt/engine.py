@@ -1102,31 +1102,29 @@ def _screen_lanes(xs, ps, ks, qs, flags):
     """
     n, n_lanes = xs.shape[1], xs.shape[2]
     for lane in range(n_lanes):
-        flags[lane] = 0.0
+        sound = _sound(
+            ps[lane, 0], ps[lane, 1], ps[lane, 2], ps[lane, 3], ps[lane, 4], ps[lane, 5],
+            ps[lane, 6], ps[lane, 7], qs[0, lane, 0], qs[0, lane, 1],
+        )  # fmt: skip
+        flags[lane] = 0.0 if sound else 1.0
     for i in range(n):
         for lane in range(n_lanes):
-            bad = False
-            for c in range(N_STATE):
-                bad = bad or not math.isfinite(xs[c, i, lane])
-            far = max(abs(xs[0, i, lane]), abs(xs[1, i, lane])) > POSITION_BOUND
-            speed = max(
-                abs(xs[3, i, lane]), abs(xs[4, i, lane]), abs(xs[5, i, lane]),
-                abs(ks[0, 0, i, lane]), abs(ks[0, 1, i, lane]),
+            # Sums, not maxima: a NaN or inf anywhere makes its sum fail the test, and a
+            # sum within the bound has every term within it (a lane flagged by a sum over
+            # the bound with every term inside is cleared by the exact check).
+            far = abs(xs[0, i, lane]) + abs(xs[1, i, lane])
+            fast = (
+                abs(xs[3, i, lane]) + abs(xs[4, i, lane]) + abs(xs[5, i, lane])
+                + abs(ks[0, 0, i, lane]) + abs(ks[0, 1, i, lane])
             )  # fmt: skip
+            rest = abs(xs[2, i, lane]) + abs(xs[6, i, lane]) + abs(xs[7, i, lane])
             dx = ps[lane, 0] - xs[0, i, lane]
             dy = ps[lane, 1] - xs[1, i, lane]
-            bad = (
-                bad or far or speed > DIVERGENCE_BOUND or dx * dx + dy * dy < MIN_RANGE * MIN_RANGE
-            )
-            flags[lane] = 1.0 if bad else flags[lane]
-    for lane in range(n_lanes):
-        for c in range(ps.shape[1]):
-            flags[lane] = flags[lane] if math.isfinite(ps[lane, c]) else 1.0
-        if _runaway(
-            ps[lane, 0], ps[lane, 1], ps[lane, 3], ps[lane, 4], ps[lane, 5],
-            qs[0, lane, 0], qs[0, lane, 1],
-        ):  # fmt: skip
-            flags[lane] = 1.0
+            sound = (
+                (far <= POSITION_BOUND) & (fast <= DIVERGENCE_BOUND) & (rest < math.inf)
+                & (dx * dx + dy * dy >= MIN_RANGE * MIN_RANGE)
+            )  # fmt: skip
+            flags[lane] = flags[lane] if sound else 1.0
 
 
 @_jit.part(inline=True)

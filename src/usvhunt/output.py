@@ -16,6 +16,22 @@ from typing import Any
 
 from .errors import ConfigError
 
+#: Temporary files and directories of writes under way (removed by :func:`discard_pending`).
+_PENDING: set[Path] = set()
+
+
+def discard_pending() -> None:
+    """Remove the temporary outputs of every write under way (before the process ends).
+
+    For a process that must end at once (``usvhunt`` on Ctrl-C during a compilation),
+    where the ``finally`` clauses of the writers will not run.
+    """
+    for tmp in list(_PENDING):
+        if tmp.is_dir():
+            shutil.rmtree(tmp, ignore_errors=True)
+        else:
+            tmp.unlink(missing_ok=True)
+
 
 @contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
@@ -29,6 +45,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     tmp_path = Path(tmp)
+    _PENDING.add(tmp_path)
     os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
     try:
         yield tmp_path
@@ -36,6 +53,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
+    finally:
+        _PENDING.discard(tmp_path)
 
 
 def write_text(path: str | os.PathLike, text: str) -> None:
@@ -141,6 +160,7 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
     path = Path(os.path.abspath(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
+    _PENDING.add(tmp)
     os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700; give the usual permissions
     try:
         yield tmp
@@ -158,6 +178,8 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    finally:
+        _PENDING.discard(tmp)
 
 
 def _umask() -> int:

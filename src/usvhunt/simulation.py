@@ -251,6 +251,7 @@ def check_run_size(
     record_every: int | None,
     workers: int = 1,
     input_bytes: int = 0,
+    chunk: int | None = None,
 ) -> RunSize:
     """Refuse, before anything is allocated, a run that cannot fit in memory or time.
 
@@ -262,7 +263,10 @@ def check_run_size(
     take longer than :data:`MAX_RUN_SECONDS` at :data:`THROUGHPUT_HUNTER_STEPS` per
     worker; the message gives the GiB or the time needed. ``input_bytes`` adds the
     per-step input tables built before the run (a sampled invader's velocities, the
-    sensing noise) to the memory needed. Returns the estimate.
+    sensing noise) to the memory needed. ``chunk`` is the number of scenarios held in
+    memory at once (a sweep runs ``batch`` scenarios in chunks; default: all ``batch``):
+    the memory is that of ``chunk`` scenarios, the time that of all ``batch``. Returns
+    the estimate.
     """
     _check_int("batch", batch, 1)
     _check_int("hunters", hunters, 1)
@@ -271,17 +275,20 @@ def check_run_size(
     _check_int("input_bytes", input_bytes, 0)
     if record_every is not None:
         _check_int("record_every", record_every, 1)
-    return _run_size(batch, hunters, n_steps, record_every, workers, input_bytes)
+    if chunk is not None:
+        _check_int("chunk", chunk, 1)
+    return _run_size(batch, hunters, n_steps, record_every, workers, input_bytes, chunk)
 
 
 def _run_size(
     batch: int, hunters: int, n_steps: int, record_every: int | None, workers: int,
-    input_bytes: int,
+    input_bytes: int, chunk: int | None = None,
 ) -> RunSize:  # fmt: skip
     """:func:`check_run_size` for arguments already checked."""
     every = max(int(n_steps), 1) if record_every is None else int(record_every)
     records = _n_records(int(n_steps), every)
-    per_sample = int(batch) * (int(hunters) * RECORD_BYTES_PER_HUNTER + RECORD_BYTES_PER_RUN)
+    held = int(batch) if chunk is None else min(int(chunk), int(batch))
+    per_sample = held * (int(hunters) * RECORD_BYTES_PER_HUNTER + RECORD_BYTES_PER_RUN)
     need = records * per_sample + int(input_bytes)
     # Asking the system costs ~0.1 ms, much more than a short advance() of an RL step.
     available = available_memory() if need > SMALL_RECORD_BYTES else -1
@@ -294,7 +301,7 @@ def _run_size(
         kinds.append("large")
         problems.append(
             f"it needs {need / 2**30:.3g} GiB for its records ({records} samples, {how}, of "
-            f"{batch} run(s) x {hunters} hunter(s){tables}), more than "
+            f"{held} run(s) x {hunters} hunter(s){tables}), more than "
             f"{RECORD_MEMORY_FRACTION:g} of the {available / 2**30:.3g} GiB of memory available"
         )
     if seconds > MAX_RUN_SECONDS:
