@@ -686,16 +686,9 @@ def test_optimal_slots_are_the_brute_force_assignment():
 
 
 # ----------------------------------------------------------------------------------------
-# Found by the reference: the rate of a time-varying current.
+# Found by the reference (fixed): the rate of a time-varying current.
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="engine.deriv adds the current V_c to the invader's velocity but not dV_c/dt to "
-    "its acceleration, so with current='drift' and a time-varying current the exact "
-    "V̇_id fed to derivative='error' / the model autopilot / k_du lacks dV_c/dt",
-)
 @settings(max_examples=5)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_drift_in_a_varying_current_feeds_the_exact_rate(seed):

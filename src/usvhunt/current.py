@@ -64,13 +64,23 @@ class Current:
 
 @part(inline=True)
 def no_current(t, env):
-    """Still water: V_c = 0."""
-    return 0.0, 0.0
+    """Still water: V_c = 0 and dV_c/dt = 0."""
+    return 0.0, 0.0, 0.0, 0.0
 
 
 @part(inline=True)
 def uniform_current(t, env):
-    """V_c(t) from the environment row (fields ``current_*`` of engine.ENV), m/s."""
+    """V_c(t) [m/s] and its rate dV_c/dt [m/s²] from the environment row (``current_*``).
+
+    V_c = (vx, vy) + (ax, ay) sin(ω t + φ), so dV_c/dt = (ax, ay) ω cos(ω t + φ). The rate
+    belongs in the invader's acceleration over ground (and, compensated, is taken out of
+    the desired acceleration through the water), or V̇_id misses it.
+    """
     c = CURRENT
-    s = math.sin(env[c + 4] * t + env[c + 5])
-    return env[c] + env[c + 2] * s, env[c + 1] + env[c + 3] * s
+    phase = env[c + 4] * t + env[c + 5]
+    s = math.sin(phase)
+    rate = env[c + 4] * math.cos(phase)
+    return (
+        env[c] + env[c + 2] * s, env[c + 1] + env[c + 3] * s,
+        env[c + 2] * rate, env[c + 3] * rate,
+    )  # fmt: skip

@@ -253,9 +253,10 @@ _CONTROLS = {"law": _law_control, "references": _reference_control, "forces": _f
 def _make_hunter(config: KernelConfig):
     """Compose the per-hunter right-hand side for ``config``.
 
-    Signature: ``hunter(t, i, hs, vg, cx, cy, inv, p, slots, law, gains, vessel, dist, inputs,
-    env, dhs, sig) -> saturated`` writes row i of dhs (dh/dt) and of sig (the recorded
-    signals); (cx, cy) is the current at t, evaluated once per evaluation by ``deriv``.
+    Signature: ``hunter(t, i, hs, vg, cx, cy, cax, cay, inv, p, slots, law, gains, vessel,
+    dist, inputs, env, dhs, sig) -> saturated`` writes row i of dhs (dh/dt) and of sig (the recorded
+    signals); (cx, cy) is the current at t and (cax, cay) its rate, evaluated once per
+    evaluation by ``deriv``.
     Whole arrays and an index are passed, not row views: views cost reference counting.
     ``vg`` (N, 4) holds every hunter's ground velocity and cos ψ, sin ψ; ``inv`` is what
     the hunters believe of the invader (x, y, vx, vy, ax, ay) and ``p`` its true state.
@@ -267,8 +268,9 @@ def _make_hunter(config: KernelConfig):
     if config.hunter_model == "kinematic":
 
         def hunter(
-            t, i, hs, vg, cx, cy, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig
-        ):
+            t, i, hs, vg, cx, cy, cax, cay, inv, p, slots, law, gains, vessel, dist, inputs,
+            env, dhs, sig,
+        ):  # fmt: skip
             k, omega = law[0], law[1]
             x, y, l_d, a_d = hs[i, 0], hs[i, 1], slots[i, 0], slots[i, 1] + omega * t
             # The derivative of V_id (third and fourth outputs) is only used by an autopilot.
@@ -296,8 +298,9 @@ def _make_hunter(config: KernelConfig):
     drive = _make_drive(config)
 
     def hunter(
-        t, i, hs, vg, cx, cy, inv, p, slots, law, gains, vessel, dist, inputs, env, dhs, sig
-    ):
+        t, i, hs, vg, cx, cy, cax, cay, inv, p, slots, law, gains, vessel, dist, inputs,
+        env, dhs, sig,
+    ):  # fmt: skip
         k, omega = law[0], law[1]
         x, y, psi, u, v, r = hs[i, 0], hs[i, 1], hs[i, 2], hs[i, 3], hs[i, 4], hs[i, 5]
         l_d, a_d = slots[i, 0], slots[i, 1] + omega * t
@@ -311,7 +314,7 @@ def _make_hunter(config: KernelConfig):
             e_l, e_a = hunting_errors(dist_i, alpha, l_d, a_d)
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated = drive(
             psi, vg[i, 2], vg[i, 3], u, v, r, hs[i, 6], hs[i, 7], vdx, vdy, adx, ady, cx, cy,
-            gains, vessel, inputs, i, env[LIMITS], env[LIMITS + 1],
+            cax, cay, gains, vessel, inputs, i, env[LIMITS], env[LIMITS + 1],
         )  # fmt: skip
         d_u, d_v, d_r, d_psi = disturb(t, dist, i)
         # Kinematics (1) plus the current: the ground velocity computed once in ``deriv``.
@@ -333,7 +336,7 @@ def _make_hunter(config: KernelConfig):
 def _make_drive(config: KernelConfig):
     """Compose the inner loop of a dynamic hunter: from V_id to the body accelerations.
 
-    Signature: ``drive(ψ, cos ψ, sin ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, cx, cy,
+    Signature: ``drive(ψ, cos ψ, sin ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, cx, cy, cax, cay,
     gains, vessel, inputs, i, τ1_max, τ3_max) -> (τ1, τ3, e_u, e_ψ, u_d, v_d, ψ_d, u̇, v̇,
     ṙ, saturated)``: the current compensation, the controller, the actuator limits and
     eq. (2). Shared by the per-scenario and the lane kernels, so both step the same law.
@@ -344,12 +347,14 @@ def _make_drive(config: KernelConfig):
     limit = _LIMITS[config.limits]
 
     def drive(
-        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, cx, cy, gains, vessel, inputs, i,
-        tau1_max, tau3_max,
+        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, cx, cy, cax, cay, gains, vessel,
+        inputs, i, tau1_max, tau3_max,
     ):  # fmt: skip
         if compensate:  # the autopilot steers through the water: ask for V_id − V_c
             vdx -= cx
             vdy -= cy
+            adx -= cax
+            ady -= cay
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
             psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel, inputs, i
         )
@@ -476,6 +481,7 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
     key = config.key
     invader_rates = _INVADERS[config.invader_model]
     current = _CURRENTS[config.current]
+    varying = config.current != "none"
     believe, fix = _SENSING[config.sensing]
     hunter = _jit.part(_make_hunter(config), key=key, inline=True)
 
@@ -485,11 +491,14 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
     ):  # fmt: skip
         """Rates of one scenario; returns whether any hunter's input is saturated."""
         invader_rates(t, p, hs, ipar, vessel, dp, iout)
-        cx, cy = current(t, env)
+        cx, cy, cax, cay = current(t, env)
         dp[0] += cx
         dp[1] += cy
         iout[0] += cx
         iout[1] += cy
+        if varying:  # build-time constant: no current, no rate to add
+            iout[2] += cax
+            iout[3] += cay
         inv = believe(t, p, iout, est)
         for i in range(hs.shape[0]):
             # The one cos ψ, sin ψ of each hunter per evaluation, shared by every part.
@@ -501,8 +510,8 @@ def build_kernel(config: KernelConfig = KernelConfig()) -> Kernel:
         saturated = False
         for i in range(hs.shape[0]):
             if hunter(
-                t, i, hs, vg, cx, cy, inv, p, slots, law, gains, vessel, dist, inputs, env,
-                dhs, sig,
+                t, i, hs, vg, cx, cy, cax, cay, inv, p, slots, law, gains, vessel, dist, inputs,
+                env, dhs, sig,
             ):  # fmt: skip
                 saturated = True
         return saturated
@@ -645,6 +654,7 @@ def _build_lanes(config: KernelConfig, check):
     key = "lanes-" + config.key
     invader_rates = _INVADERS[config.invader_model]
     current = _CURRENTS[config.current]
+    varying = config.current != "none"
     believe = _SENSING[config.sensing][0]
     drive = _make_drive(config)
 
@@ -655,21 +665,26 @@ def _build_lanes(config: KernelConfig, check):
         for lane in range(n_lanes):
             b = b0 + lane
             invader_rates(t, ps[lane], xs, ipar[b], vessel[b], qs[lane], io[lane])
-            cx, cy = current(t, env[b])
+            cx, cy, cax, cay = current(t, env[b])
             qs[lane, 0] += cx
             qs[lane, 1] += cy
             io[lane, 0] += cx
             io[lane, 1] += cy
+            if varying:  # build-time constant, as in ``deriv``
+                io[lane, 2] += cax
+                io[lane, 3] += cay
             inv = believe(t, ps[lane], io[lane], est[b])
             for j in range(6):
                 ws[2 + j, lane] = inv[j]
             ws[8, lane] = cx
             ws[9, lane] = cy
+            ws[10, lane] = cax
+            ws[11, lane] = cay
         for i in range(n):
             for lane in range(n_lanes):  # the vectorised loop
                 x, y, psi = xs[0, i, lane], xs[1, i, lane], xs[2, i, lane]
                 u, v, r = xs[3, i, lane], xs[4, i, lane], xs[5, i, lane]
-                cx, cy = ws[8, lane], ws[9, lane]
+                cx, cy, cax, cay = ws[8, lane], ws[9, lane], ws[10, lane], ws[11, lane]
                 sn, cs = sincos(psi)
                 vgx = u * cs - v * sn + cx
                 vgy = u * sn + v * cs + cy
@@ -689,7 +704,7 @@ def _build_lanes(config: KernelConfig, check):
                 )  # fmt: skip
                 tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated = drive(
                     psi, cs, sn, u, v, r, xs[6, i, lane], xs[7, i, lane], vdx, vdy, adx, ady,
-                    cx, cy, gains, hull, 0, i, es[0, lane], es[1, lane],
+                    cx, cy, cax, cay, gains, hull, 0, i, es[0, lane], es[1, lane],
                 )  # fmt: skip
                 ks[0, i, lane] = vgx
                 ks[1, i, lane] = vgy
@@ -730,7 +745,7 @@ def _build_lanes(config: KernelConfig, check):
             np.empty((4, N_STATE, n, n_lanes)), np.empty((N_SIGNALS + 1, n, n_lanes)),
             np.empty((n_lanes, n_p)), np.empty((n_lanes, n_p)), np.empty((4, n_lanes, n_p)),
             np.empty((n_lanes, len(INVADER_SIGNALS))), np.empty((6, n_lanes)),
-            np.empty((2, n, n_lanes)), np.empty((10, n_lanes)), np.empty((9, n_lanes)),
+            np.empty((2, n, n_lanes)), np.empty((12, n_lanes)), np.empty((9, n_lanes)),
             np.empty((2, n_lanes)), np.empty((n, N_STATE)), np.empty((n, N_SIGNALS)),
             np.empty((5, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
         )  # fmt: skip

@@ -93,7 +93,7 @@ def final_hold(last_unsettled_step: int, dt: float, n_steps: int) -> float:
 
 
 def settling_time(
-    last_unsettled_step: int, dt: float, n_steps: int, *, hold: float = 0.0
+    last_unsettled_step: int, dt: float, n_steps: int, *, hold: float
 ) -> float | None:
     """Settling time [s]: when the criterion last began to hold, if it then held ``hold`` s.
 
@@ -107,8 +107,8 @@ def settling_time(
     the last step, the run has not settled and the result is None.
 
     An early entry into the band that is left again does not count: only the final
-    interval does. Callers pass the scenario's ``settling.hold``; ``hold = 0`` accepts an
-    interval of any length, even the last step alone.
+    interval does. Callers pass the scenario's ``settling.hold`` (no default, so none can
+    forget it); ``hold = 0`` accepts an interval of any length, even the last step alone.
     """
     n_steps = check_integer("n_steps", n_steps, 0)
     last = check_integer("last_unsettled_step", last_unsettled_step, -1, n_steps)

@@ -783,10 +783,11 @@ class SimulationResult:
 
     @property
     def settling_time(self) -> float | None:
-        """Time after which the settling criterion holds at every step, or None."""
-        from .metrics import settling_time
+        """Settling time [s], as in metrics.json: the scenario's hold honoured.
 
-        return settling_time(self.last_unsettled_step, self.scenario.dt, self.scenario.n_steps)
+        See :func:`usvhunt.metrics.settling_time`; None when the run has not settled.
+        """
+        return self.metrics()["settling_time_s"]
 
     def metrics(self) -> dict[str, Any]:
         """The metrics.json quantities (see :func:`usvhunt.metrics.run_metrics`)."""
