@@ -235,6 +235,13 @@ def test_file_out_that_is_a_directory_or_unwritable(tmp_path, capsys, no_simulat
         (["animate", "paper-constant", "--out", "a.gif", "--fps", "nan"], ["--fps", "'nan'"]),
         (["animate", "paper-constant", "--out", "a.gif", "--size", "1.5"], ["--size", "'1.5'"]),
         (["report", "paper-constant", "--out", "r.html", "--speed", "-1"], ["--speed", "'-1'"]),
+        # Values argparse accepts but the animation cannot use: refused before the run too.
+        (["animate", "paper-constant", "--out", "a.gif", "--fps", "60"], ["fps", "60"]),
+        (["animate", "paper-constant", "--out", "a.gif", "--size", "100"], ["size", "100"]),
+        (
+            ["report", "paper-constant", "--out", "r.html", "--animation", "--fps", "60"],
+            ["fps", "60"],
+        ),
         (["bench", "--batch", "0"], ["--batch", "'0'"]),
         (["bench", "--steps", "ten"], ["--steps", "'ten'"]),
         (["bench", "--threads", "99"], ["threads", "99"]),

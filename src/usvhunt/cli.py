@@ -381,11 +381,13 @@ def _out_file(args: argparse.Namespace, suffixes: tuple[str, ...], what: str) ->
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from .animation import animate, frame_times
+    from .animation import animate, check_animation_options, frame_times
     from .simulation import simulate
 
     sc = _chosen(args)
     out = _out_file(args, (".gif", ".mp4"), "animation")
+    # fps, speed and size are checked before the run, not after it.
+    check_animation_options(out, fps=args.fps, speed=args.speed, size=args.size)
     result = simulate(sc)
     n_frames = frame_times(sc.t_final, fps=args.fps, speed=args.speed).size
     progress = None if args.quiet or n_frames < 50 else _progress_bar("frames")
@@ -403,6 +405,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     sc = _chosen(args)
     out = _out_file(args, (".html", ".htm"), "report")
+    if args.animation:  # its options are checked before the run, not after it
+        from .animation import check_animation_options
+
+        check_animation_options(out.with_suffix(".gif"), fps=args.fps, speed=args.speed)
     result = simulate(sc)
     options = {"fps": args.fps, "speed": args.speed}
     write_report(result, out, animation=args.animation, animation_options=options)

@@ -53,7 +53,7 @@ def metric_unit(key: str, value: Any) -> str:
     """
     from . import metrics
 
-    unit = getattr(metrics, "METRIC_UNITS", {}).get(key, "")
+    unit = metrics.METRIC_UNITS.get(key, "")
     if unit:
         return unit
     for suffix, text in (("_m", "m"), ("_s", "s"), ("_rad", "rad")):

@@ -642,6 +642,11 @@ _ANGLES = {
 #: Units of the other fields, by table: written as a trailing comment.
 _UNITS = {
     "": {"dt": "s", "t_final": "s", "ring_rate": "rad/s"},
+    "hunters": {
+        **dict.fromkeys(("x", "y", "l_d"), "m"),
+        **dict.fromkeys(("u", "v"), "m/s"),
+        "r": "rad/s",
+    },
     "invader": {"x": "m", "y": "m"},
     "invader.velocity": {
         **dict.fromkeys(("vx", "vy", "ax", "ay", "max_speed"), "m/s"),
@@ -667,6 +672,17 @@ _UNITS = {
     "safety": {"radius": "m", "gamma": "1/s"},
     "sensing": {"period": "s", "noise": "m", "process_noise": "m^2/s^3"},
 }
+
+
+def field_unit(table: str, key: str) -> str | None:
+    """The unit of scenario field ``key`` of ``table``, or None where it has none.
+
+    ``table`` is "" for the top level, else e.g. ``"hunters"`` or ``"invader.velocity"``;
+    angles are ``"rad"``.
+    """
+    if (table, key) in _ANGLES:
+        return "rad"
+    return _UNITS.get(table, {}).get(key)
 
 
 def _is_off(scenario: Scenario, name: str) -> bool:

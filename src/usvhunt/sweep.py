@@ -1535,26 +1535,14 @@ def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     return low, high
 
 
-#: Units of hunter fields (the other tables' come from the scenario module's TOML comments).
-_HUNTER_UNITS = {"x": "m", "y": "m", "l_d": "m", "u": "m/s", "v": "m/s", "r": "rad/s"}
-
-
 def parameter_label(path: str) -> str:
     """An axis label for parameter ``path``: the path and its unit (``gains.k [1/s]``)."""
-    from . import scenario as scenario_module
+    from .scenario import field_unit
 
-    keys = [k for k in _parse_path(path) if isinstance(k, str) and k != "*"]
-    table, key = ".".join(keys[:-1]), keys[-1]
-    angles = getattr(scenario_module, "_ANGLES", set())
-    units = getattr(scenario_module, "_UNITS", {})
     if path == "n_hunters":
         return "number of hunters N"
-    if (table, key) in angles or (table == "hunters" and key in ("psi", "alpha_d")):
-        unit = "rad"
-    elif table == "hunters":
-        unit = _HUNTER_UNITS.get(key)
-    else:
-        unit = units.get(table, {}).get(key)
+    keys = [k for k in _parse_path(path) if isinstance(k, str) and k != "*"]
+    unit = field_unit(".".join(keys[:-1]), keys[-1])
     return f"{path} [{unit}]" if unit else path
 
 
