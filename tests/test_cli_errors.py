@@ -391,3 +391,42 @@ def test_discard_pending_removes_writes_under_way(tmp_path):
             assert sorted(tmp_path.iterdir()) == []
             raise SystemExit(130)
     assert sorted(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_sigint_while_a_sweep_compiles_ends_at_once_and_the_sweep_resumes(tmp_path):
+    # The same swallowed interrupt in an in-process sweep: it ends now, and what it leaves
+    # (a manifest, no half-written chunk, no stale lock) resumes to a complete table.
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}  # empty: compiles
+    out = tmp_path / "sweep"
+    args = ["sweep", "paper-constant", "--runs", "3", "--workers", "0", "--quiet"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "usvhunt", *args, "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    first = proc.stderr.readline()
+    assert first.startswith("usvhunt: compiling kernels (first run"), first
+    time.sleep(0.5)
+    t_int = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    try:
+        stdout, rest = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("still running 30 s after SIGINT")
+    stopped = time.perf_counter() - t_int
+    assert proc.returncode == 130 and stdout == "", rest
+    lines = rest.splitlines()
+    # The interrupt lands in numba's Python code (the sweep's own message) or in LLVM (the
+    # watcher's): one line either way, saying how to resume.
+    assert len(lines) == 1, rest
+    assert lines[0].startswith(
+        ("usvhunt: interrupted while compiling;", "usvhunt: sweep interrupted;")
+    )
+    assert stopped < 1.5, f"stopped {stopped:.2f} s after SIGINT"
+    assert f"usvhunt sweep --resume {out}" in lines[0]
+    assert not [p for p in out.rglob("*") if p.name.startswith(".") and p.suffix == ".parquet"]
+    code, stdout, err = cli("sweep", "--resume", str(out), "--workers", "0", "--quiet")
+    assert code == 0, err
+    assert "3 runs" in stdout

@@ -455,3 +455,24 @@ def test_with_choices_replaces_the_spec_preset_and_keeps_its_gain_overrides():
     assert data["autopilot"]["kind"] == "pid"
     with pytest.raises(ConfigError, match="autopilot"):
         sweep.with_choices(spec, autopilot="fuzzy")
+
+
+def test_every_built_in_can_be_the_base_of_a_sweep(tmp_path):
+    """No built-in is refused as a base (the evasive invader was, with a message about a
+    FunctionVelocity it does not have); an evasive sweep runs, the same table whatever the
+    chunking."""
+    from usvhunt.scenario import BUILTINS
+
+    for name in BUILTINS:
+        spec, base = sweep.spec_for_scenario(name, runs=1, seed=0)
+        assert base["name"] == name and spec.total_runs == 1
+    spec = sweep.spec_from_dict(
+        {"base": "evasive", "runs": 3, "seed": 3, "overrides": {"t_final": 20.0}}
+    )
+    base = sweep.base_scenario_data("evasive")
+    tables = [
+        sweep.run_sweep(spec, base, tmp_path / f"s{k}", workers=0, threads=1, chunk_size=k).table
+        for k in (1, 3)
+    ]
+    assert tables[0]["status"].tolist() == ["ok"] * 3
+    assert tables[0].equals(tables[1])

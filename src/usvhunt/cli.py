@@ -17,7 +17,7 @@ import re
 import shlex
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from . import __version__
@@ -95,7 +95,7 @@ class _InterruptWhileCompiling:
     and the main thread's KeyboardInterrupt does the usual work.
     """
 
-    def __init__(self, notice: _CompileNotice, message: str) -> None:
+    def __init__(self, notice: _CompileNotice, message: Callable[[], str]) -> None:
         self.notice = notice
         self.message = message
         self.previous: int | None = None
@@ -135,7 +135,7 @@ class _InterruptWhileCompiling:
                 from .output import discard_pending
 
                 discard_pending()
-                sys.stderr.write(f"usvhunt: interrupted while compiling{self.message}\n")
+                sys.stderr.write(f"usvhunt: interrupted while compiling{self.message()}\n")
                 sys.stderr.flush()
                 os._exit(EXIT_INTERRUPTED)
 
@@ -279,7 +279,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         "threads": args.threads,
         "figures": not args.no_figures,
     }
-    out = Path(args.resume if args.resume is not None else args.out)
+    out = _sweep_out(args)
     try:
         if args.resume is not None:
             if args.target is not None:
@@ -316,15 +316,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
             bar = None
-        if (out / sweep.MANIFEST).is_file():
-            kept = len(list((out / "chunks").glob("chunk-*.parquet")))
-            message = (
-                f"sweep interrupted; {kept} finished chunk{'s' * (kept != 1)} kept, resume "
-                f"with `usvhunt sweep --resume {out}`"
-            )
-        else:
-            message = "sweep interrupted before it started; nothing written"
-        print(f"usvhunt: {message}", file=sys.stderr)
+        print(f"usvhunt: sweep interrupted{_sweep_left(out)}", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
         if bar is not None:
@@ -636,7 +628,27 @@ def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str
 _WRITERS = ("run", "reproduce", "animate", "report")
 
 
+def _sweep_out(args: argparse.Namespace) -> Path:
+    """The sweep directory of a ``sweep`` command line."""
+    return Path(args.resume if args.resume is not None else args.out)
+
+
+def _sweep_left(out: Path) -> str:
+    """What an interrupted sweep in ``out`` leaves, as the tail of its one-line message."""
+    from .sweep import MANIFEST
+
+    if not (out / MANIFEST).is_file():
+        return " before it started; nothing written"
+    kept = len(list((out / "chunks").glob("chunk-*.parquet")))
+    return (
+        f"; {kept} finished chunk{'s' * (kept != 1)} kept, resume with "
+        f"`usvhunt sweep --resume {out}`"
+    )
+
+
 def _nothing_written(args: argparse.Namespace) -> str:
+    if args.command == "sweep":
+        return _sweep_left(_sweep_out(args))
     if args.command not in _WRITERS:
         return ""
     out = _default_out(args) if args.command == "run" else args.out
@@ -664,9 +676,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         listener = notice.listener()
         event.register("numba:compile", listener)
         try:
-            if args.command == "sweep":  # the sweep keeps its own interrupt bookkeeping
-                return args.func(args)
-            with _InterruptWhileCompiling(notice, _nothing_written(args)):
+            # A sweep's chunks are renamed into place whole and its lock (flock) goes with
+            # the process, so ending it during a compilation leaves it resumable.
+            with _InterruptWhileCompiling(notice, lambda: _nothing_written(args)):
                 return args.func(args)
         finally:
             event.unregister("numba:compile", listener)

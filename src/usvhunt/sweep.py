@@ -339,7 +339,7 @@ def with_choices(
 def base_scenario_data(name_or_path: str | Path) -> dict[str, Any]:
     """The scenario (built-in name or TOML file) as JSON-ready plain data."""
     sc = get_scenario(name_or_path)
-    if sc.invader.model != "harmonic":
+    if sc.invader.model == "sampled":  # the only invader model that is code, not data
         raise ConfigError(
             f"base ({str(name_or_path)!r}): a FunctionVelocity invader cannot be swept "
             "(it is Python code, not data)"
