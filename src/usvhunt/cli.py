@@ -39,7 +39,8 @@ class _CompileNotice:
     numba fires its ``numba:compile`` event only when a function is compiled, never when
     a kernel is loaded from the disk cache, so a warm run stays silent and the compiled
     core never prints anything itself. ``depth`` counts the compilations under way
-    (they nest: a kernel compiles its parts).
+    (they nest: a kernel compiles its parts); ``broken`` says that one ended by an
+    exception (a Ctrl-C inside numba), after which the process must not run on.
     """
 
     shown = False
@@ -48,9 +49,11 @@ class _CompileNotice:
         self.command = command
         self.started: float | None = None
         self.depth = 0
+        self.broken = False
 
-    def on_end(self) -> None:
+    def on_end(self, failed: bool = False) -> None:
         self.depth -= 1
+        self.broken = self.broken or failed
 
     def on_start(self) -> None:
         self.depth += 1
@@ -76,7 +79,7 @@ class _CompileNotice:
                 notice.on_start()
 
             def on_end(self, ev) -> None:
-                notice.on_end()
+                notice.on_end(ev.is_failed)
 
         return Listener()
 
@@ -656,6 +659,19 @@ def _nothing_written(args: argparse.Namespace) -> str:
     return f"; nothing written{kept}"
 
 
+def _end_if_broken(notice: _CompileNotice | None) -> None:
+    """End an interrupted process at once if the interrupt cut a compilation short.
+
+    That leaves LLVM's state half-built, and the interpreter's normal shutdown then crashed
+    now and then (SIGSEGV, seen once in 60 interrupted runs); the writers' clean-up has run
+    by now, and the one-line message is printed.
+    """
+    if notice is not None and notice.broken:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(EXIT_INTERRUPTED)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``usvhunt`` script; returns the exit status.
 
@@ -679,7 +695,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             # A sweep's chunks are renamed into place whole and its lock (flock) goes with
             # the process, so ending it during a compilation leaves it resumable.
             with _InterruptWhileCompiling(notice, lambda: _nothing_written(args)):
-                return args.func(args)
+                code = args.func(args)
+            if code == EXIT_INTERRUPTED:  # a sweep reports its own interruption
+                _end_if_broken(notice)
+            return code
         finally:
             event.unregister("numba:compile", listener)
     except SimulationDiverged as exc:
@@ -691,6 +710,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         where = _nothing_written(args) if args is not None else ""
         print(f"usvhunt: interrupted{where}", file=sys.stderr)
+        _end_if_broken(notice)
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader (``| head``) has gone: say nothing more, and let the interpreter's
