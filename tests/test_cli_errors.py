@@ -301,6 +301,38 @@ def test_help_of_every_command_shows_its_defaults():
 # --- Ctrl-C --------------------------------------------------------------------------------
 
 
+def sigint_and_wait(proc: subprocess.Popen) -> tuple[str, str, float]:
+    """Send SIGINT to ``proc``; return its (stdout, stderr, seconds until it ended)."""
+    t_int = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    try:
+        stdout, stderr = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("still running 30 s after SIGINT")
+    return stdout, stderr, time.perf_counter() - t_int
+
+
+def interrupt_while_compiling(tmp_path: Path, args: list[str], wait: float):
+    """Start ``python -m usvhunt ARGS`` with an empty kernel cache, send SIGINT ``wait`` s
+    after its first compilation began; return (exit code, stdout, stderr, seconds to exit).
+
+    The interrupt lands in numba's Python code (a KeyboardInterrupt) or in LLVM (the
+    watcher ends the process), whichever the compilation is in at that moment.
+    """
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}  # empty: compiles
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "usvhunt", *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    first = proc.stderr.readline()  # printed when the first compilation starts
+    assert first.startswith("usvhunt: compiling kernels (first run"), first
+    time.sleep(wait)
+    stdout, stderr, stopped = sigint_and_wait(proc)
+    return proc.returncode, stdout, stderr, stopped
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("command", ["run", "run --force", "bench"])
 def test_sigint_stops_a_long_run_at_once_and_leaves_nothing(tmp_path, command):
@@ -323,15 +355,7 @@ def test_sigint_stops_a_long_run_at_once_and_leaves_nothing(tmp_path, command):
     )  # fmt: skip
     time.sleep(1.3 * startup + 1.0)  # past the imports, inside main(), simulating
     assert proc.poll() is None, "the long run ended before it was interrupted"
-    t_int = time.perf_counter()
-    proc.send_signal(signal.SIGINT)
-    try:
-        stdout, stderr = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        pytest.fail("still running 30 s after SIGINT")
-    stopped = time.perf_counter() - t_int
+    stdout, stderr, stopped = sigint_and_wait(proc)
     assert proc.returncode == 130, stderr
     lines = [ln for ln in stderr.splitlines() if not ln.startswith("usvhunt: compiling kernels")]
     assert len(lines) == 1 and lines[0].startswith("usvhunt: interrupted"), stderr  # one line
@@ -349,29 +373,14 @@ def test_sigint_stops_a_long_run_at_once_and_leaves_nothing(tmp_path, command):
 def test_sigint_while_compiling_ends_at_once(tmp_path, command):
     # An interrupt during numba's compilation can land in a callback LLVM makes into Python,
     # where it used to be printed and swallowed, and the command ran on; it must end now.
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}  # empty: compiles
     out = tmp_path / "out"
     args = ["run", "paper-constant", "--out", str(out)]
     if command == "bench":  # four kernels of one configuration: long compilations
         args = ["bench", "--batch", "100", "--steps", "10"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "usvhunt", *args],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-    )  # fmt: skip
-    first = proc.stderr.readline()  # printed when the first compilation starts
-    assert first.startswith("usvhunt: compiling kernels (first run"), first
-    # in numba's Python code (a KeyboardInterrupt), or in LLVM (the watcher ends the process)
-    time.sleep(10.0 if command == "bench" else 0.5)
-    t_int = time.perf_counter()
-    proc.send_signal(signal.SIGINT)
-    try:
-        stdout, rest = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        pytest.fail("still running 30 s after SIGINT")
-    stopped = time.perf_counter() - t_int
-    assert proc.returncode == 130 and stdout == "", rest
+    code, stdout, rest, stopped = interrupt_while_compiling(
+        tmp_path, args, 10.0 if command == "bench" else 0.5
+    )
+    assert code == 130 and stdout == "", rest
     lines = rest.splitlines()
     assert len(lines) == 1 and lines[0].startswith("usvhunt: interrupted"), rest
     assert ("nothing written" in lines[0]) == (command == "run")
@@ -397,26 +406,12 @@ def test_discard_pending_removes_writes_under_way(tmp_path):
 def test_sigint_while_a_sweep_compiles_ends_at_once_and_the_sweep_resumes(tmp_path):
     # The same swallowed interrupt in an in-process sweep: it ends now, and what it leaves
     # (a manifest, no half-written chunk, no stale lock) resumes to a complete table.
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}  # empty: compiles
     out = tmp_path / "sweep"
     args = ["sweep", "paper-constant", "--runs", "3", "--workers", "0", "--quiet"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "usvhunt", *args, "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-    )  # fmt: skip
-    first = proc.stderr.readline()
-    assert first.startswith("usvhunt: compiling kernels (first run"), first
-    time.sleep(0.5)
-    t_int = time.perf_counter()
-    proc.send_signal(signal.SIGINT)
-    try:
-        stdout, rest = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        pytest.fail("still running 30 s after SIGINT")
-    stopped = time.perf_counter() - t_int
-    assert proc.returncode == 130 and stdout == "", rest
+    code, stdout, rest, stopped = interrupt_while_compiling(
+        tmp_path, [*args, "--out", str(out)], 0.5
+    )
+    assert code == 130 and stdout == "", rest
     lines = rest.splitlines()
     # The interrupt lands in numba's Python code (the sweep's own message) or in LLVM (the
     # watcher's): one line either way, saying how to resume.
