@@ -24,7 +24,6 @@ tolerance).
 from __future__ import annotations
 
 import json
-import math
 import operator
 import os
 from collections.abc import Sequence
@@ -37,7 +36,14 @@ import numpy as np
 
 from . import engine
 from .engine import Kernel, KernelConfig, build_kernel
-from .errors import ConfigError, SimulationDiverged
+from .errors import (
+    ConfigError,
+    SimulationDiverged,
+    check_bool,
+    check_finite,
+    check_integer,
+    check_positive,
+)
 from .estimation import ESTIMATE, initial_estimate
 from .layout import (
     ENV,
@@ -268,15 +274,15 @@ def check_run_size(
     the memory is that of ``chunk`` scenarios, the time that of all ``batch``. Returns
     the estimate.
     """
-    _check_int("batch", batch, 1)
-    _check_int("hunters", hunters, 1)
-    _check_int("n_steps", n_steps, 0)
-    _check_int("workers", workers, 1)
-    _check_int("input_bytes", input_bytes, 0)
+    check_integer("batch", batch, 1)
+    check_integer("hunters", hunters, 1)
+    check_integer("n_steps", n_steps, 0)
+    check_integer("workers", workers, 1)
+    check_integer("input_bytes", input_bytes, 0)
     if record_every is not None:
-        _check_int("record_every", record_every, 1)
+        check_integer("record_every", record_every, 1)
     if chunk is not None:
-        _check_int("chunk", chunk, 1)
+        check_integer("chunk", chunk, 1)
     return _run_size(batch, hunters, n_steps, record_every, workers, input_bytes, chunk)
 
 
@@ -324,35 +330,7 @@ def _run_size(
 # --- argument checks before anything reaches a compiled kernel -----------------------
 
 
-_BOOLS, _INTS, _REALS = (bool, np.bool_), (int, np.integer), (int, float, np.number)
 _SHAPE, _DTYPE = operator.attrgetter("shape"), operator.attrgetter("dtype")
-
-
-def _check_int(name: str, value: Any, minimum: int, maximum: int | None = None) -> None:
-    """Raise ConfigError unless ``value`` is an integer (not a bool) in [minimum, maximum]."""
-    if isinstance(value, _BOOLS) or not isinstance(value, _INTS):
-        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    if value < minimum or (maximum is not None and value > maximum):
-        bound = f"in [{minimum}, {maximum}]" if maximum is not None else f">= {minimum}"
-        raise ConfigError(f"{name} must be an integer {bound}, got {value!r}")
-
-
-def _check_real(name: str, value: Any, *, positive: bool = False) -> float:
-    """Raise ConfigError unless ``value`` is a finite real number (> 0 if ``positive``)."""
-    if isinstance(value, _BOOLS) or not isinstance(value, _REALS):
-        raise ConfigError(f"{name} must be a number, got {value!r}")
-    if isinstance(value, complex | np.complexfloating) or not math.isfinite(value):
-        raise ConfigError(f"{name} must be a finite real number, got {value!r}")
-    if positive and value <= 0:
-        raise ConfigError(f"{name} must be > 0, got {value!r}")
-    return float(value)
-
-
-def _check_bool(name: str, value: Any, *, optional: bool = False) -> None:
-    if optional and value is None:
-        return
-    if not isinstance(value, _BOOLS):
-        raise ConfigError(f"{name} must be true or false, got {value!r}")
 
 
 #: The shape of every :class:`BatchArrays` field: ints are fixed sizes, letters sizes
@@ -473,7 +451,7 @@ def _check_tol(tol: Any) -> np.ndarray:
     if isinstance(tol, str | bytes) or not hasattr(tol, "__len__") or len(tol) not in (2, 3):
         raise ConfigError(f"tol must be (distance, bearing[, hold]), got {tol!r}")
     names = ("tol distance", "tol bearing", "tol hold")
-    values = [_check_real(nm, v) for nm, v in zip(names, tol, strict=False)]
+    values = [check_finite(nm, v) for nm, v in zip(names, tol, strict=False)]
     if values[0] <= 0 or values[1] <= 0 or (len(values) > 2 and values[2] < 0):
         raise ConfigError(f"tol must be (distance > 0, bearing > 0[, hold >= 0]), got {tol!r}")
     return np.array([values[0], values[1], values[2] if len(values) > 2 else 0.0])
@@ -498,7 +476,8 @@ def use_lanes(kernel: Kernel, batch: int, lanes: bool | None) -> bool:
     ``lanes`` True or False asks for one kernel; None picks the lane kernel where the
     configuration has one and ``batch`` ≥ :data:`LANES_MIN`.
     """
-    _check_bool("lanes", lanes, optional=True)
+    if lanes is not None:
+        check_bool("lanes", lanes)
     has_lanes = kernel.run_lanes_serial is not None
     if lanes and not has_lanes:
         raise ConfigError(f"lanes: configuration {kernel.config.key!r} has no lane kernel")
@@ -532,7 +511,7 @@ class BatchStepper:
     ) -> None:
         if not isinstance(config, KernelConfig):
             raise ConfigError(f"config must be a KernelConfig, got {type(config).__name__}")
-        self.dt = _check_real("dt", dt, positive=True)
+        self.dt = check_positive("dt", dt)
         check_arrays(config, arrays)
         tol_row = _check_tol(tol)
         self.kernel = build_kernel(config)
@@ -594,7 +573,7 @@ class BatchStepper:
             self._checked = layout
         if not np.isfinite(self.work.inputs).all():
             raise _first_bad("inputs", self.work.inputs, ~np.isfinite(self.work.inputs))
-        _check_int("BatchStepper.step", self.step, 0, engine.MAX_STEP)
+        check_integer("BatchStepper.step", self.step, 0, engine.MAX_STEP)
 
     def advance(
         self,
@@ -622,14 +601,14 @@ class BatchStepper:
                 "BatchStepper: an earlier advance() was interrupted, its state is undefined; "
                 "start a new BatchStepper"
             )
-        _check_int("n_steps", n_steps, 0, engine.MAX_STEP - self.step)
+        check_integer("n_steps", n_steps, 0, engine.MAX_STEP - self.step)
         if record_every is not None:
-            _check_int("record_every", record_every, 1)
-        _check_bool("parallel", parallel)
+            check_integer("record_every", record_every, 1)
+        check_bool("parallel", parallel)
         if threads is not None:
-            _check_int("threads", threads, 1, numba.config.NUMBA_NUM_THREADS)
+            check_integer("threads", threads, 1, numba.config.NUMBA_NUM_THREADS)
         if piece_steps is not None:
-            _check_int("piece_steps", piece_steps, 1)
+            check_integer("piece_steps", piece_steps, 1)
         self._check_state()
         w = self.work
         b, n = w.hunters.shape[:2]
@@ -714,9 +693,9 @@ def run_batch(
     """
     if not isinstance(arrays, BatchArrays):
         raise ConfigError(f"arrays must be a BatchArrays, got {type(arrays).__name__}")
-    _check_int("n_steps", n_steps, 0, engine.MAX_STEP)
+    check_integer("n_steps", n_steps, 0, engine.MAX_STEP)
     if record_every is not None:
-        _check_int("record_every", record_every, 1)
+        check_integer("record_every", record_every, 1)
     if isinstance(arrays.hunters, np.ndarray) and arrays.hunters.ndim == 3:
         b, n = arrays.hunters.shape[:2]
         check_run_size(batch=max(b, 1), hunters=max(n, 1), n_steps=n_steps,
@@ -899,7 +878,7 @@ def simulate(
     if not isinstance(scenario, Scenario):
         raise ConfigError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     every = scenario.record_every if record_every is None else record_every
-    _check_int("record_every", every, 1)
+    check_integer("record_every", every, 1)
     n = scenario.n_steps
     tables = (2 * n + 1) * 16 if scenario.invader.model == "sampled" else 0
     if scenario.sensing.kind == "kalman":
