@@ -76,14 +76,15 @@ def _nearest_existing(path: Path) -> Path:
     return path
 
 
-def _check_creatable(path: Path, option: str) -> None:
-    """Refuse ``path`` unless it (or its missing parents) can be created: probe, then clean up.
+def check_writable_in(place: Path, *, option: str, path: Path) -> None:
+    """Refuse ``path`` unless files can be made in ``place`` (or its closest ancestor).
 
-    The probe makes and removes one temporary directory in the closest existing ancestor,
-    so a read-only place, a parent that is a file or a missing permission is found before
-    anything runs (``os.access`` says "writable" for root even on a read-only mount).
+    ``place`` may not exist yet; then its closest existing ancestor is probed. The message
+    names ``option`` and ``path``. The probe makes and removes one temporary directory
+    there, so a read-only place, a parent that is a file or a missing permission is found
+    before anything runs (``os.access`` says "writable" for root even on a read-only mount).
     """
-    base = _nearest_existing(path.parent)
+    base = _nearest_existing(place)
     if not base.is_dir():
         raise ConfigError(f"{option} {str(path)!r}: cannot be created, {str(base)!r} is a file")
     try:
@@ -93,6 +94,14 @@ def _check_creatable(path: Path, option: str) -> None:
             f"{option} {str(path)!r}: cannot write in {str(base)!r} ({exc.strerror})"
         ) from None
     os.rmdir(probe)
+
+
+def _check_creatable(path: Path, option: str) -> None:
+    """Refuse ``path`` unless it can be created in its parent (:func:`check_writable_in`).
+
+    Outputs are written under a temporary name in the parent, then renamed.
+    """
+    check_writable_in(path.parent, option=option, path=path)
 
 
 def check_output_dir(

@@ -242,7 +242,8 @@ def available_memory() -> int:
             return 2**63 - 1  # unknown: do not refuse for memory
 
 
-def _human_seconds(seconds: float) -> str:
+def format_duration(seconds: float) -> str:
+    """``seconds`` in the largest unit that fits: years, days, h, min or s (3 digits)."""
     for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
         if seconds >= size:
             return f"{seconds / size:.3g} {unit}"
@@ -314,7 +315,7 @@ def _run_size(
         kinds.append("long")
         problems.append(
             f"{n_steps} step(s) x {batch} run(s) x {hunters} hunter(s) would take about "
-            f"{_human_seconds(seconds)} at {THROUGHPUT_HUNTER_STEPS:.0e} hunter-steps/s per "
+            f"{format_duration(seconds)} at {THROUGHPUT_HUNTER_STEPS:.0e} hunter-steps/s per "
             f"worker ({workers} worker(s)), more than the {MAX_RUN_SECONDS / 3600:g} h a run "
             f"may take"
         )

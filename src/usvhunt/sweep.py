@@ -52,7 +52,6 @@ import math
 import os
 import re
 import signal
-import tempfile
 import tomllib
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
@@ -64,7 +63,7 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .errors import ConfigError, check_integer
-from .output import atomic_path, write_json
+from .output import atomic_path, check_writable_in, write_json
 from .scenario import BUILTINS, get_scenario, scenario_from_dict
 
 if TYPE_CHECKING:
@@ -1161,20 +1160,8 @@ def _check_new_out(out: Path) -> None:
                 f"{where}: the directory is not empty ({shown}); a sweep needs an empty or "
                 "new directory"
             )
-        probe_dir = out
-    else:
-        probe_dir = out.parent
-        while not (probe_dir.exists() or probe_dir.is_symlink()):
-            probe_dir = probe_dir.parent
-        if not probe_dir.is_dir():
-            raise ConfigError(f"{where}: cannot be created: {str(probe_dir)!r} is not a directory")
-    try:  # a real write (not os.access): root, read-only mounts and ACLs all answer truly
-        with tempfile.TemporaryFile(dir=probe_dir, prefix=".usvhunt-probe-"):
-            pass
-    except OSError as exc:
-        raise ConfigError(
-            f"{where}: cannot write in {str(probe_dir)!r}: {exc.strerror or exc}"
-        ) from None
+    # A sweep writes inside ``out`` (or creates it): probe there, or in its nearest ancestor.
+    check_writable_in(out, option="--out", path=out)
 
 
 def _worst(plan: SweepPlan, path: str, largest: bool) -> float:
@@ -1199,13 +1186,6 @@ def _format_bytes(n: float) -> str:
     raise AssertionError  # pragma: no cover
 
 
-def _format_seconds(s: float) -> str:
-    for unit, length in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
-        if s >= length:
-            return f"{s / length:.3g} {unit}"
-    return f"{s:.3g} s"
-
-
 def _check_size(plan: SweepPlan, chunk_size: int) -> None:
     """Refuse a sweep this machine cannot finish: table memory, compute time, chunk size.
 
@@ -1219,7 +1199,7 @@ def _check_size(plan: SweepPlan, chunk_size: int) -> None:
         hunters = max(int(v) for v in plan.spec.parameters["n_hunters"].values)
     t_final, dt = _worst(plan, "t_final", True), max(_worst(plan, "dt", False), 1e-300)
     n_steps = max(1, math.ceil(t_final / dt - 1e-9))
-    from .simulation import check_run_size
+    from .simulation import check_run_size, format_duration
 
     # One chunk is one batch of the engine: its own memory and time limits apply to it.
     check_run_size(batch=min(chunk_size, total), hunters=hunters, n_steps=n_steps,
@@ -1229,7 +1209,7 @@ def _check_size(plan: SweepPlan, chunk_size: int) -> None:
     seconds = total * hunters * n_steps / (STEPS_PER_CORE_SECOND * _cpu_count())
     cost = (
         f"about {_format_bytes(need)} of memory to gather its table and "
-        f"{_format_seconds(seconds)} of computing here"
+        f"{format_duration(seconds)} of computing here"
     )
     if need > have / 2:
         raise ConfigError(
@@ -1239,7 +1219,7 @@ def _check_size(plan: SweepPlan, chunk_size: int) -> None:
     if seconds > MAX_SECONDS:
         raise ConfigError(
             f"runs: {total} runs of {hunters} hunters × {n_steps} steps would need {cost} "
-            f"(more than {_format_seconds(MAX_SECONDS)}): split the sweep or shorten the runs"
+            f"(more than {format_duration(MAX_SECONDS)}): split the sweep or shorten the runs"
         )
 
 
