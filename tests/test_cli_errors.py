@@ -59,7 +59,12 @@ def no_simulation(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("simulated before the input was checked")
 
+    # reproduce.py binds ``simulate`` when it is imported: import it now (so that a later
+    # test never binds the stand-in) and patch its name too.
+    import usvhunt.reproduce
+
     monkeypatch.setattr(usvhunt.simulation, "simulate", refuse)
+    monkeypatch.setattr(usvhunt.reproduce, "simulate", refuse)
 
 
 def snapshot(directory: Path) -> dict[str, bytes]:
