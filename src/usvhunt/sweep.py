@@ -1006,6 +1006,7 @@ class _Dask:
 
         self.cluster = None
         self.client = None
+        self.muted: dict[Any, int] = {}  # loggers abort() silenced, with their levels
         if scheduler is not None:
             _probe_scheduler(scheduler, CONNECT_TIMEOUT)
             try:
@@ -1052,6 +1053,15 @@ class _Dask:
         """
         if self.cluster is None:
             return
+        # The in-process scheduler logs every chunk it loses to the killed workers (two dozen
+        # lines, seen in a test); those losses are the point, and the user gets one line.
+        import logging
+
+        for name in ["distributed", "tornado", *logging.root.manager.loggerDict]:
+            if name.split(".")[0] in ("distributed", "tornado"):
+                logger = logging.getLogger(name)
+                self.muted.setdefault(logger, logger.level)  # restored by close()
+                logger.setLevel(logging.CRITICAL + 1)
         for nanny in list(getattr(self.cluster, "workers", {}).values()):
             pid = getattr(getattr(nanny, "process", None), "pid", None)
             if pid:
@@ -1059,10 +1069,14 @@ class _Dask:
                     os.kill(pid, signal.SIGKILL)
 
     def close(self) -> None:
-        if self.client is not None:
-            self.client.close(timeout=CLOSE_TIMEOUT)
-        if self.cluster is not None:
-            self.cluster.close(timeout=CLOSE_TIMEOUT)
+        try:
+            if self.client is not None:
+                self.client.close(timeout=CLOSE_TIMEOUT)
+            if self.cluster is not None:
+                self.cluster.close(timeout=CLOSE_TIMEOUT)
+        finally:
+            for logger, level in self.muted.items():
+                logger.setLevel(level)
 
 
 def dask_setup(worker: Any) -> None:
