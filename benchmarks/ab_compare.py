@@ -19,6 +19,23 @@ import time
 import numpy as np
 
 
+def _in_layout_of(sim, arrays):
+    """``arrays`` (this checkout's layout) as the other package's ``BatchArrays`` takes them.
+
+    Before the typed bundle (issue #10) the arrays had no ``nominal`` row, ``slots`` had two
+    columns and ``law`` held (k, ring rate).
+    """
+    fields = arrays._asdict()
+    cls = sim.BatchArrays
+    names = getattr(cls, "_fields", None) or list(cls.__dataclass_fields__)
+    if "nominal" not in names:
+        slots = fields.pop("slots")
+        fields.pop("nominal")
+        fields["slots"] = np.ascontiguousarray(slots[..., :2])
+        fields["law"] = np.stack([fields["law"][:, 0], slots[:, 0, 2]], axis=-1)
+    return cls(**{k: np.ascontiguousarray(fields[k]) for k in names})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("old_dir", help="directory holding the package copy `usvhunt_old`")
@@ -35,7 +52,7 @@ def main() -> None:
     for name, pkg in (("old", "usvhunt_old"), ("new", "usvhunt")):
         sim = importlib.import_module(f"{pkg}.simulation")
         eng = importlib.import_module(f"{pkg}.engine")
-        impls[name] = (sim, eng.KernelConfig(), sim.BatchArrays(**arrays.__dict__))
+        impls[name] = (sim, eng.KernelConfig(), _in_layout_of(sim, arrays))
     kw = {"dt": 0.01, "record_every": None, "parallel": args.threads > 1}
     kw["threads"] = args.threads
     for sim, config, arr in impls.values():

@@ -6,6 +6,7 @@ No timing is asserted here; speed is measured by ``benchmarks/`` and docs/perfor
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -15,6 +16,8 @@ from usvhunt.cli import main
 from usvhunt.engine import KernelConfig
 from usvhunt.errors import ConfigError
 from usvhunt.simulation import run_batch
+
+from ._user_law import BOOSTED_LAW
 
 KEYS = {"vehicle_steps_per_s", "batch", "steps", "threads", "compile_s",
         "baseline_vehicle_steps_per_s"}  # fmt: skip
@@ -103,3 +106,75 @@ def test_bench_refuses_a_size_beyond_memory_or_time():
         bench(batch=10**9, steps=1)
     with pytest.raises(ConfigError, match="too long"):
         bench(batch=1000, steps=10**11)
+
+
+def test_bench_measures_the_kernel_of_a_named_scenario():
+    from usvhunt.scenario import get_scenario
+    from usvhunt.simulation import scenario_arrays
+
+    saturated = get_scenario("saturated")
+    result = bench(batch=2, steps=20, threads=1, baseline_steps=5, min_time=0.0,
+                   scenario="saturated")  # fmt: skip
+    assert result["scenario"] == "saturated"
+    assert result["kernel_key"] == saturated.kernel_config().key
+    assert "saturate" in result["kernel_key"] and result["kernel_key"] != KernelConfig().key
+    assert (result["hunters"], result["dt"]) == (saturated.n_hunters, saturated.dt)
+    assert result["vehicle_steps_per_s"] == pytest.approx(2 * 3 * 20 / result["wall_s"])
+    # the batch is the scenario's inputs, tiled, with the bench's random starts
+    arrays = bench_arrays(2, np.random.default_rng(3), "saturated")
+    one = scenario_arrays(saturated)
+    assert np.array_equal(arrays.env, np.repeat(one.env, 2, axis=0))
+    assert not np.array_equal(one.env, scenario_arrays(get_scenario("paper-constant")).env)
+    assert np.array_equal(arrays.hunters, bench_arrays(2, np.random.default_rng(3)).hunters)
+    # the default is the paper-constant closed loop
+    default = bench(batch=1, steps=5, threads=1, baseline_steps=5, min_time=0.0)
+    assert (default["scenario"], default["kernel_key"]) == ("paper-constant", KernelConfig().key)
+
+
+def test_bench_runs_more_steps_than_the_scenario_has():
+    """The inputs that follow time (here the sensing noise) are built long enough."""
+    from dataclasses import replace
+
+    from usvhunt.scenario import get_scenario
+
+    short = replace(get_scenario("noisy-sensing"), t_final=0.2)  # 20 steps
+    result = bench(batch=1, steps=100, threads=1, baseline_steps=5, min_time=0.0,
+                   scenario=short)  # fmt: skip
+    assert result["steps"] == 100 and result["vehicle_steps_per_s"] > 0
+    assert "kalman" in result["kernel_key"]
+
+
+def test_cli_bench_names_the_scenario(capsys, tmp_path):
+    args = ["bench", "--batch", "2", "--steps", "10", "--threads", "1", "--json"]
+    assert main([*args, "--scenario", "saturated"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["scenario"] == "saturated" and "saturate" in result["kernel_key"]
+    assert main([*args[:-1], "--scenario", "saturated"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("saturated closed loop") and result["kernel_key"] in out
+    assert main([*args, "--scenario", "no-such-scenario"]) == 2
+    assert "unknown scenario 'no-such-scenario'" in capsys.readouterr().err
+
+
+USER_LAW = BOOSTED_LAW
+
+
+@pytest.mark.slow
+def test_cli_bench_measures_a_user_law_from_a_scenario_file(capsys, tmp_path, monkeypatch):
+    (tmp_path / "bench_law_mod.py").write_text(USER_LAW, encoding="utf-8")
+    text = (
+        'name = "boosted"\ngains = "tuned"\n[[hunters]]\nx = 1.0\ny = 7.0\n'
+        '[[hunters]]\nx = 5.0\ny = 1.0\n[law]\nkind = "bench_law_mod:law"\nboost = 2.0\n'
+    )
+    (tmp_path / "boosted.toml").write_text(text, encoding="utf-8")
+    monkeypatch.chdir(tmp_path)  # the module is found in the working directory
+    monkeypatch.syspath_prepend(str(tmp_path))  # (and sys.path is restored afterwards)
+    args = ["bench", "--scenario", "boosted.toml", "--batch", "2", "--steps", "10"]
+    try:
+        assert main([*args, "--threads", "1", "--json"]) == 0
+    finally:
+        sys.modules.pop("bench_law_mod", None)
+    result = json.loads(capsys.readouterr().out)
+    assert result["scenario"] == "boosted" and result["hunters"] == 2
+    assert "user-bench_law_mod:law" in result["kernel_key"]
+    assert result["vehicle_steps_per_s"] > 0

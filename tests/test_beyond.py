@@ -110,14 +110,15 @@ def test_rotating_ring_follows_its_slots(metrics):
 
 def test_flee_directions():
     p = np.array([0.0, 0, 0, 0, 0, 0, 0, 0])
-    one_side = np.zeros((3, 8))
-    one_side[:, 0] = [5.0, 6.0, 5.5]
-    one_side[:, 1] = [-0.5, 0.0, 0.5]
+    # The hunters as the kernels pass them: (8, N), one column per hunter.
+    one_side = np.zeros((8, 3))
+    one_side[0] = [5.0, 6.0, 5.5]
+    one_side[1] = [-0.5, 0.0, 0.5]
     assert abs(usvhunt.geometry.wrap(_flee_direction(p, one_side, 0.0) - np.pi)) < 0.05
     assert abs(usvhunt.geometry.wrap(_flee_direction(p, one_side, 1.0) - np.pi)) < 0.2
-    ring = np.zeros((4, 8))
+    ring = np.zeros((8, 4))
     angles = np.array([0.0, 1.0, 2.0, 4.0])  # widest gap from 4 to 2π
-    ring[:, 0], ring[:, 1] = 3 * np.cos(angles), 3 * np.sin(angles)
+    ring[0], ring[1] = 3 * np.cos(angles), 3 * np.sin(angles)
     want = 4.0 + (2 * np.pi - 4.0) / 2
     assert abs(usvhunt.geometry.wrap(_flee_direction(p, ring, 1.0) - want)) < 1e-12
 
@@ -241,13 +242,16 @@ def test_barrier_filter_projects_onto_the_safe_half_plane():
     env[SAFETY], env[SAFETY + 1] = 1.0, 0.5
     hs = np.zeros((2, 8))
     hs[1, 0] = 1.2  # 1.2 m apart, inside the comfort zone of D = 1
-    vg = np.zeros((2, 2))
-    vx, vy = barrier_filter(0, hs, vg, 1.0, 0.3, env)  # wants to drive into hunter 1
+    # As the kernels pass them: states (8, N) and ground (4, N) = (vx, vy, cos ψ, sin ψ),
+    # both hunters at rest heading east (only rows 0, 1 of ground may enter the bound).
+    vg = np.zeros((4, 2))
+    vg[2] = 1.0
+    vx, vy = barrier_filter(0, hs.T, vg, 1.0, 0.3, env)  # wants to drive into hunter 1
     a = 2 * (hs[0, :2] - hs[1, :2])
     h = 1.2**2 - 1.0
     assert a @ [vx, vy] >= -0.5 * h - 1e-12  # constraint holds
     assert math.isclose(vy, 0.3)  # tangential part untouched
-    far = barrier_filter(0, np.array([[0.0] * 8, [50.0] + [0.0] * 7]), vg, 1.0, 0.3, env)
+    far = barrier_filter(0, np.array([[0.0] * 8, [50.0] + [0.0] * 7]).T, vg, 1.0, 0.3, env)
     assert far == (1.0, 0.3)
 
 

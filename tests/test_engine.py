@@ -101,22 +101,20 @@ def test_disturbance_forms_and_seeds():
 
 
 def test_deriv_refuses_output_buffers_smaller_than_the_layout():
-    from usvhunt.layout import INVADER_SIGNALS, SIGNALS
+    from usvhunt.layout import INVADER_SIGNALS, SIGNALS, Rates
     from usvhunt.scenario import get_scenario
     from usvhunt.simulation import scenario_arrays
 
     a = scenario_arrays(get_scenario("paper-constant"))
     n = a.hunters.shape[1]
-    fixed = (a.hunters[0], a.invader[0], a.vessel[0], a.slots[0], a.law[0], a.gains[0],
-             a.invader_par[0], a.disturbance[0], a.inputs[0], a.env[0], a.estimate[0])  # fmt: skip
     deriv = build_kernel(KernelConfig()).deriv
-    good = (np.empty((n, 8)), np.empty(8), np.empty((n, len(SIGNALS))),
-            np.empty(len(INVADER_SIGNALS)), np.empty((n, 4)))  # fmt: skip
-    deriv(0.0, *fixed, *good)
-    assert np.isfinite(good[0]).all()
-    short_iout = (*good[:3], np.empty(len(INVADER_SIGNALS) - 2), good[4])
+    good = Rates(np.empty((n, 8)), np.empty(8), np.empty((n, len(SIGNALS))),
+                 np.empty(len(INVADER_SIGNALS)), np.empty((n, 4)))  # fmt: skip
+    deriv(0.0, a, 0, good)
+    assert np.isfinite(good.hunters).all()
+    short_iout = good._replace(invader_signals=np.empty(len(INVADER_SIGNALS) - 2))
     with pytest.raises(ValueError, match="output buffer"):
-        deriv(0.0, *fixed, *short_iout)
+        deriv(0.0, a, 0, short_iout)
 
 
 def test_modules_left_out_of_the_kernel_digest_hold_no_compiled_code():
@@ -132,6 +130,9 @@ def test_modules_left_out_of_the_kernel_digest_hold_no_compiled_code():
         for marker in ("njit", "_jit", "@part", "numba.jit", "vectorize("):
             assert marker not in text, f"{name} uses {marker!r} but is left out of the digest"
     hashed = {p.relative_to(package).as_posix() for p in _jit.kernel_sources()}
-    assert {"engine.py", "vessel.py", "hunting_law.py", "_jit.py", "layout.py"} <= hashed
+    # The engine is a package now: every one of its modules composes compiled code.
+    engine = {p.relative_to(package).as_posix() for p in (package / "engine").glob("*.py")}
+    assert "engine/compose.py" in engine and "engine/__init__.py" in engine
+    assert engine | {"parts.py", "vessel.py", "hunting_law.py", "_jit.py", "layout.py"} <= hashed
     assert not hashed & _jit.HOST_ONLY
     assert hashed | _jit.HOST_ONLY == modules

@@ -1,7 +1,7 @@
 """Nothing that reaches a compiled kernel can corrupt memory, hang or pass for a clean run.
 
 - Every argument is checked in Python (simulation.py) and every buffer size again at the
-  kernel's entry points (engine._make_validators): bad input is one ConfigError naming
+  kernel's entry points (engine/validate.py): bad input is one ConfigError naming
   the argument, never a crash (the crash repro runs in a subprocess).
 - Runs are split into compiled pieces so that Ctrl-C stops them; the split changes no
   bit of any output.
@@ -29,7 +29,20 @@ import usvhunt
 from usvhunt import engine
 from usvhunt.engine import KernelConfig, build_kernel
 from usvhunt.errors import ConfigError, SimulationDiverged
-from usvhunt.layout import SIGNALS, STATE, STATS, STATUS
+from usvhunt.invader import HARMONIC
+from usvhunt.layout import (
+    INVADER_SIGNALS,
+    LIMITS,
+    SENSE,
+    SIGNALS,
+    STATE,
+    STATS,
+    STATUS,
+    KernelArrays,
+    Rates,
+    Records,
+    Span,
+)
 from usvhunt.scenario import get_scenario
 from usvhunt.simulation import (
     MAX_RUN_SECONDS,
@@ -86,8 +99,14 @@ def test_fractional_record_every_is_a_clean_error_not_a_crash():
 
 CONFIG = KernelConfig()
 BASE = stack_arrays([scenario_arrays(short("paper-constant"))] * 2)
-FIELDS = list(BatchArrays.__dataclass_fields__)
-FREE_AXES = {("invader_par", 1), ("disturbance", 3), ("noise", 1)}  # P, M, K: any size
+FIELDS = list(BatchArrays._fields)
+FREE_AXES = {("invader_par", 1), ("law", 1), ("vessel", 1), ("disturbance", 3), ("noise", 1)}
+#: The parameter rows of the free axes above may be longer than their part's row, not
+#: shorter (the disturbance's M and the noise's K may be any size here).
+MIN_WIDTH = {
+    "invader_par": HARMONIC.min_params, "law": CONFIG.law.min_params,
+    "vessel": CONFIG.vessel.min_params,
+}  # fmt: skip
 
 
 def mutated(field: str, kind: str, axis: int, delta: int):
@@ -110,7 +129,7 @@ def mutated(field: str, kind: str, axis: int, delta: int):
         bad.flags.writeable = False
     else:
         bad = a.tolist()
-    return dataclasses.replace(BASE, **{field: bad}), bad
+    return BASE._replace(**{field: bad}), bad
 
 
 @settings(max_examples=150, suppress_health_check=[HealthCheck.too_slow])
@@ -127,8 +146,8 @@ def test_malformed_arrays_are_refused_by_name(field, kind, axis, delta):
         assert bad.flags.c_contiguous  # an empty view is contiguous: nothing to refuse
         return
     if kind == "shape" and ((field, axis % a.ndim) in FREE_AXES):
-        if field == "invader_par" and bad.shape[1] < engine.MIN_INVADER_PARAMS["harmonic"]:
-            with pytest.raises(ConfigError, match="invader_par"):
+        if bad.shape[1] < MIN_WIDTH.get(field, 0):
+            with pytest.raises(ConfigError, match=field):
                 run_batch(CONFIG, arrays, dt=0.01, n_steps=3)
             return
         run_batch(CONFIG, arrays, dt=0.01, n_steps=3)  # a free size: a valid batch
@@ -177,7 +196,7 @@ def test_non_finite_inputs_are_refused_with_the_entry(field, index, value):
 def test_the_unused_values_may_be_nan_or_inf():
     """No actuator limit is +inf, an invader heading along its course NaN: both valid."""
     arrays = BASE.copy()
-    assert np.isinf(arrays.env[:, engine.LIMITS]).all()
+    assert np.isinf(arrays.env[:, LIMITS]).all()
     assert np.isnan(arrays.invader_par[:, 0]).all()
     assert np.isfinite(run_batch(CONFIG, arrays, dt=0.01, n_steps=3).final.hunters).all()
 
@@ -195,7 +214,7 @@ def test_tables_too_short_for_the_run_are_refused():
     a = scenario_arrays(noisy)
     with pytest.raises(ConfigError, match=r"noise: .* position fixes"):
         run_batch(noisy.kernel_config(), a, dt=noisy.dt, n_steps=noisy.n_steps * 10)
-    a.env[0, engine.SENSE] = 2.5
+    a.env[0, SENSE] = 2.5
     with pytest.raises(ConfigError, match="sense_every"):
         run_batch(noisy.kernel_config(), a, dt=noisy.dt, n_steps=2)
 
@@ -219,22 +238,34 @@ def test_a_stepper_refuses_buffers_changed_behind_its_back():
 # --- the compiled entry points check their buffers themselves --------------------------
 
 
+#: The names :func:`kernel_args` gives the entry points' arguments: the
+#: :class:`KernelArrays` fields, the :class:`Span` fields, ``tol``, the :class:`Records`
+#: buffers as ``rec_hunters``, ``rec_invader``, ``rec_signals``, ``stats`` and ``status``.
+RECORDS = {"rec_hunters": "hunters", "rec_invader": "invader", "rec_signals": "signals"}
+
+
 def kernel_args(arrays: BatchArrays, n_steps: int, every: int, *, rows: int | None = None):
-    """The positional arguments of run_serial, for a run from step 0."""
+    """The arguments of run_serial by name, for a run from step 0 (see :func:`call`)."""
     b, n = arrays.hunters.shape[:2]
     r = record_steps(n_steps, every).size if rows is None else rows
-    a = arrays.copy()
     status = np.zeros((b, len(STATUS)), dtype=np.int64)
     status[:, 3:] = -1
     return dict(
-        hunters=a.hunters, invader=a.invader, vessel=a.vessel, slots=a.slots, law=a.law,
-        gains=a.gains, ipar=a.invader_par, dist=a.disturbance, inputs=a.inputs, env=a.env,
-        estimate=a.estimate, noise=a.noise, step0=0, n_steps=n_steps, dt=0.01, rec0=0,
+        **arrays.copy()._asdict(), step0=0, n_steps=n_steps, dt=0.01, rec0=0,
         record_every=every, rec_end=n_steps, observe_first=1,
         tol=np.array([0.1, 0.05, 0.0]), rec_hunters=np.full((r, b, n, 8), np.nan),
         rec_invader=np.full((r, b, 5), np.nan), rec_signals=np.full((r, b, n, 7), np.nan),
         stats=np.zeros((b, len(STATS))), status=status,
     )  # fmt: skip
+
+
+def call(run, args: dict) -> None:
+    """``run(arrays, span, tol, records, stats, status)`` with the bundles built from
+    ``args`` (:func:`kernel_args`)."""
+    arrays = KernelArrays(**{f: args[f] for f in KernelArrays._fields})
+    span = Span(**{f: args[f] for f in Span._fields})
+    records = Records(**{field: args[name] for name, field in RECORDS.items()})
+    run(arrays, span, args["tol"], records, args["stats"], args["status"])
 
 
 def resized(a: np.ndarray, axis: int, delta: int) -> np.ndarray:
@@ -249,24 +280,27 @@ KERNEL_CASES = [
     ("rec_invader", 2, -1), ("rec_hunters", 1, -1), ("rec_signals", 2, -1),
     ("stats", 1, -1), ("stats", 0, -1), ("status", 1, -1), ("status", 0, -1),
     ("hunters", 2, -1), ("invader", 1, -1), ("vessel", 1, -1), ("slots", 1, -1),
-    ("slots", 2, -1), ("law", 1, -1), ("gains", 1, -1), ("ipar", 1, -5), ("dist", 1, -1),
-    ("dist", 4, -1), ("inputs", 1, -1), ("env", 1, -1), ("estimate", 1, -1),
-    ("noise", 2, -1), ("tol", 0, -1), ("vessel", 0, -1), ("env", 0, 1),
+    ("slots", 2, -1), ("law", 1, -1), ("gains", 1, -1), ("invader_par", 1, -5),
+    ("disturbance", 1, -1), ("disturbance", 4, -1), ("inputs", 1, -1), ("env", 1, -1),
+    ("estimate", 1, -1), ("noise", 2, -1), ("tol", 0, -1), ("vessel", 0, -1), ("env", 0, 1),
+    ("nominal", 1, -1), ("nominal", 0, -1), ("law", 0, -1), ("slots", 0, 1),
+    ("invader_par", 0, -1), ("noise", 0, -1),
 ]  # fmt: skip
 
 
 @pytest.mark.parametrize("entry", ["run_serial", "run_parallel", "run_lanes_serial"])
 @pytest.mark.parametrize("name, axis, delta", KERNEL_CASES)
 def test_kernel_entry_points_refuse_buffers_that_do_not_fit(name, axis, delta, entry):
-    # (run_lanes_parallel is built by the same _batch_loops, with the same check.)
+    # (run_lanes_parallel is built by lanes.make_entry_points beside run_lanes_serial,
+    # with the same check.)
     run = getattr(build_kernel(CONFIG), entry)
     args = kernel_args(BASE, 20, 7)
-    run(**args)  # the sizes above fit
+    call(run, args)  # the sizes above fit
     assert np.isfinite(args["rec_hunters"]).all()
     args = kernel_args(BASE, 20, 7)
     args[name] = resized(args[name], axis, delta)
     with pytest.raises(ConfigError, match="kernel: "):
-        run(**args)
+        call(run, args)
 
 
 @pytest.mark.parametrize(
@@ -279,7 +313,7 @@ def test_kernel_entry_points_refuse_bad_scalars(changes):
     args = kernel_args(BASE, 20, 7)
     args.update(changes)
     with pytest.raises(ConfigError, match="kernel: "):
-        build_kernel(CONFIG).run_serial(**args)
+        call(build_kernel(CONFIG).run_serial, args)
 
 
 def test_the_kalman_kernel_refuses_too_few_noise_draws():
@@ -287,49 +321,68 @@ def test_the_kalman_kernel_refuses_too_few_noise_draws():
     kernel = build_kernel(sc.kernel_config())
     a = scenario_arrays(sc)
     args = kernel_args(a, sc.n_steps, 10)
-    kernel.run_serial(**args)
+    call(kernel.run_serial, args)
     for k in (args["noise"].shape[1] - 1, 0):
         args = kernel_args(a, sc.n_steps, 10)
         args["noise"] = np.zeros((1, k, 2))
         with pytest.raises(ConfigError, match="noise has fewer fixes"):
-            kernel.run_serial(**args)
+            call(kernel.run_serial, args)
     args = kernel_args(a, sc.n_steps, 10)
-    args["env"][0, engine.SENSE] = 0.0
+    args["env"][0, SENSE] = 0.0
     with pytest.raises(ConfigError, match="sense_every"):
-        kernel.run_serial(**args)
+        call(kernel.run_serial, args)
 
 
-DERIV_SHAPES = {
-    "hs": (3, 8), "p": (8,), "vessel": (6,), "slots": (3, 2), "law": (2,), "gains": (9,),
-    "ipar": (9,), "dist": (3, 4, 0, 3), "inputs": (3, 2), "env": (13,), "est": (11,),
-    "dhs": (3, 8), "dp": (8,), "sig": (3, 7), "iout": (7,), "vg": (3, 4),
+#: The output buffers of deriv (:class:`Rates`) for the 3 hunters of paper-constant.
+RATES_SHAPES = {
+    "hunters": (3, 8), "invader": (8,), "signals": (3, len(SIGNALS)),
+    "invader_signals": (len(INVADER_SIGNALS),), "ground": (3, 4),
 }  # fmt: skip
+#: Every array deriv takes: ("arrays", field) of the one-scenario bundle and ("out", field).
+DERIV_ARRAYS = [("arrays", f) for f in KernelArrays._fields] + [("out", f) for f in RATES_SHAPES]
+#: Sizes deriv accepts at any value (truth sensing reads no noise).
+DERIV_FREE = {("disturbance", 3), ("noise", 1)}
 
 
 def deriv_args() -> dict:
+    """``{"arrays": {field: array}, "out": {field: buffer}}`` for scenario 0."""
     a = scenario_arrays(short("paper-constant"))
-    args = {name: np.zeros(shape) for name, shape in DERIV_SHAPES.items()}
-    for name, field in (("hs", "hunters"), ("p", "invader"), ("vessel", "vessel"),
-                        ("slots", "slots"), ("law", "law"), ("gains", "gains"),
-                        ("ipar", "invader_par"), ("env", "env"), ("est", "estimate")):  # fmt: skip
-        args[name] = getattr(a, field)[0].copy()
-    return args
+    return {
+        "arrays": a.copy()._asdict(),
+        "out": {name: np.zeros(shape) for name, shape in RATES_SHAPES.items()},
+    }
+
+
+def deriv_call(deriv, args: dict, b: int = 0) -> bool:
+    return deriv(0.0, KernelArrays(**args["arrays"]), b, Rates(**args["out"]))
 
 
 @settings(max_examples=80)
-@given(st.sampled_from(sorted(DERIV_SHAPES)), st.integers(0, 3), st.sampled_from([-1, 1, 2]))
-def test_deriv_refuses_arrays_that_do_not_match_the_layout(name, axis, delta):
+@given(st.sampled_from(DERIV_ARRAYS), st.integers(0, 4), st.sampled_from([-1, 1, 2]))
+def test_deriv_refuses_arrays_that_do_not_match_the_layout(which, axis, delta):
+    group, name = which
     deriv = build_kernel(CONFIG).deriv
     args = deriv_args()
-    deriv(0.0, *args.values())
-    assert np.isfinite(args["dhs"]).all()
-    a = args[name]
+    deriv_call(deriv, args)
+    assert np.isfinite(args["out"]["hunters"]).all()
+    a = args[group][name]
     axis %= a.ndim
-    if (name == "ipar" and delta > 0) or (name == "dist" and axis == 2):
-        return  # a longer parameter row and any number of components are valid
-    args[name] = resized(a, axis, delta)
-    with pytest.raises(ConfigError, match="deriv: "):
-        deriv(0.0, *args.values())
+    if group == "arrays" and (name, axis) in DERIV_FREE:
+        return  # any number of disturbance components and (truth sensing) noise draws
+    if group == "arrays" and axis == 1 and name in MIN_WIDTH and delta > 0:
+        return  # a longer parameter row is valid
+    args[group][name] = resized(a, axis, delta)
+    # The bundle is checked as by the run entry points, the output buffers by deriv.
+    prefix = "kernel: " if group == "arrays" else "deriv: an output buffer"
+    with pytest.raises(ConfigError, match=prefix):
+        deriv_call(deriv, args)
+
+
+@pytest.mark.parametrize("b", [-1, 1, 2**40])
+def test_deriv_refuses_a_scenario_index_out_of_range(b):
+    deriv = build_kernel(CONFIG).deriv
+    with pytest.raises(ConfigError, match="deriv: scenario index b out of range"):
+        deriv_call(deriv, deriv_args(), b)
 
 
 # --- pieces: the same bits however a run is split -------------------------------------

@@ -17,7 +17,13 @@ import pytest
 from usvhunt.engine import LANES, KernelConfig, build_kernel, lanes_supported
 from usvhunt.errors import ConfigError
 from usvhunt.scenario import BUILTINS, get_scenario
-from usvhunt.simulation import BatchArrays, BatchStepper, run_batch, scenario_arrays
+from usvhunt.simulation import (
+    BatchArrays,
+    BatchStepper,
+    run_batch,
+    scenario_arrays,
+    use_lanes,
+)
 
 
 def random_batch(
@@ -27,7 +33,7 @@ def random_batch(
     if changes:
         sc = dataclasses.replace(sc, **changes)
     one = scenario_arrays(sc)
-    tiled = {k: np.repeat(getattr(one, k), batch, axis=0) for k in BatchArrays.__dataclass_fields__}
+    tiled = {k: np.repeat(getattr(one, k), batch, axis=0) for k in BatchArrays._fields}
     rng = np.random.default_rng(seed)
     h = tiled["hunters"]
     n = h.shape[1]
@@ -108,9 +114,49 @@ def test_diverging_lanes_stop_like_the_per_scenario_kernel():
     assert len(set(lanes.status[failed, 1])) > 1  # at different steps
 
 
-def test_unsupported_configuration_is_refused_by_name():
-    config = KernelConfig(disturbance="multisine")
-    assert build_kernel(config).run_lanes_serial is None
-    _, arrays, dt = random_batch("paper-disturbed", 2, seed=0)
-    with pytest.raises(ConfigError, match=r"lanes.*multisine"):
-        run_batch(config, arrays, dt=dt, n_steps=2, lanes=True)
+#: Built-ins whose parts do not vectorise (their lane kernel runs the same scalar parts).
+SCALAR_BUILTINS = sorted(set(BUILTINS) - set(LANE_BUILTINS))
+#: Every part that does not vectorise, composed once (one compilation, not one per part):
+#: the evasive built-in (evasive invader, Kalman sensing) with paper-disturbed's multisine
+#: disturbance and crossing's barrier filter added.
+ALL_SCALAR_PARTS = {
+    "disturbance": get_scenario("paper-disturbed").disturbance,
+    "safety": get_scenario("crossing").safety,
+}
+
+
+def test_the_scalar_composition_holds_every_part_that_does_not_vectorise():
+    scalar = {p.key for n in SCALAR_BUILTINS for p in get_scenario(n).kernel_config().parts
+              if not p.lanes}  # fmt: skip
+    assert scalar == {"multisine", "barrier", "kalman", "evasive"}
+    config, _, _ = random_batch("evasive", 1, seed=0, **ALL_SCALAR_PARTS)
+    assert {p.key for p in config.parts if not p.lanes} == scalar
+
+
+@pytest.mark.parametrize(
+    ("name", "changes"), [("paper-disturbed", {}), ("evasive", ALL_SCALAR_PARTS)],
+    ids=["multisine", "every-scalar-part"],
+)  # fmt: skip
+def test_configurations_that_do_not_vectorise_run_on_the_lane_kernel_to_the_bit(name, changes):
+    """Once refused by name; now every configuration has a lane kernel giving the same
+    bits, and ``config.lanes`` only decides whether it is picked by default."""
+    config, arrays, dt = random_batch(name, LANES + 5, seed=len(name), **changes)
+    assert not config.lanes and not lanes_supported(config)
+    kernel = build_kernel(config)
+    assert kernel.run_lanes_serial is not None and kernel.run_lanes_parallel is not None
+    # Left to itself, even a large batch runs on the per-scenario kernel.
+    assert not use_lanes(kernel, LANES + 5, None)
+    assert use_lanes(kernel, LANES + 5, True)
+    kw = {"dt": dt, "n_steps": 300, "record_every": 7, "tol": (0.1, 0.05, 1.0)}
+    row = run_batch(config, arrays, lanes=False, **kw)
+    lanes = run_batch(config, arrays, lanes=True, **kw)
+    assert_same(row, lanes)
+    assert np.isfinite(lanes.final.hunters).all()
+    assert (lanes.stats[:, 3] > 0).all()  # every hunter moved
+
+
+def test_lanes_is_checked_as_a_bool():
+    kernel = build_kernel(get_scenario("paper-constant").kernel_config())
+    assert use_lanes(kernel, LANES, None) and not use_lanes(kernel, 1, None)
+    with pytest.raises(ConfigError, match="lanes"):
+        use_lanes(kernel, LANES, "yes")

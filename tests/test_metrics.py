@@ -15,15 +15,16 @@ import numpy as np
 import pytest
 
 import usvhunt
-from usvhunt import engine
 from usvhunt.errors import ConfigError
 from usvhunt.metrics import (
     METRIC_KEYS,
+    METRIC_KINDS,
     METRIC_UNITS,
     course_error,
     final_hold,
     final_metrics,
     heading_spread,
+    metrics_of_run,
     ring_spacing,
     settling_time,
     summary_text,
@@ -110,6 +111,8 @@ def test_settling_refuses_impossible_arguments(args, field):
 
 def kernel_bookkeeping(e_l: np.ndarray, e_a: np.ndarray, hold: float, sat=None):
     """Feed per-step signals (steps, N) through the kernel's own online bookkeeping."""
+    from usvhunt.engine.observe import observe
+
     steps, n = e_l.shape
     hs = np.zeros((n, 8))
     hs[:, 0] = 3.0 * np.arange(n)  # hunters 3 m apart
@@ -121,7 +124,7 @@ def kernel_bookkeeping(e_l: np.ndarray, e_a: np.ndarray, hold: float, sat=None):
     tol = np.array([0.1, 0.05, round(hold / DT)], dtype=float)
     for k in range(steps):
         sig[:, 0], sig[:, 1] = e_l[k], e_a[k]
-        engine._observe(k, hs, sig, bool(sat[k]) if sat is not None else False, tol, stats,
+        observe(k, hs, sig, bool(sat[k]) if sat is not None else False, tol, stats,
                         status)  # fmt: skip
     return stats, status
 
@@ -203,6 +206,41 @@ def test_final_metrics_are_absolute_per_hunter():
     assert m["heading_spread_rad"] == pytest.approx(0.2)
     assert m["course_error_rad"] == pytest.approx(0.1)
     np.testing.assert_allclose(np.degrees(m["final_spacing_rad"]), [90.0, 90.0, 180.0])
+
+
+def _rows(**values):
+    """A stats row and a status row in the layout order, holding ``values`` by name."""
+    from usvhunt.layout import STATS, STATUS
+
+    stats = [float(values.get(k, 0.0)) for k in STATS]
+    status = [int(values.get(k, 0)) for k in STATUS]
+    return np.array(stats), np.array(status, dtype=np.int64)
+
+
+def test_metrics_of_run_reads_the_rows_by_name_and_names_a_bad_row():
+    """The one metrics function on plain data: capture, saturation, path length, a lone
+    hunter's separation, each from the row entry of that name."""
+    sc = replace(usvhunt.get_scenario("evasive"), t_final=10.0)  # capture, limits, sensing
+    n = sc.n_hunters
+    hunters, signals = np.zeros((n, 8)), np.zeros((n, 7))
+    hunters[:, 0] = np.cos(2 * np.pi * np.arange(n) / n)
+    hunters[:, 1] = np.sin(2 * np.pi * np.arange(n) / n)
+    invader = np.array([0.0, 0.0, 0.0, 0.3, 0.0])
+    stats, status = _rows(min_separation=math.inf, peak_tau1=1.5, peak_tau3=0.2,
+                          path_length=12.5, saturated_steps=101, last_unsettled_step=499,
+                          capture_step=900)  # fmt: skip
+    m = metrics_of_run(sc, stats, status, hunters, signals, invader)
+    assert m["captured"] is True and m["capture_time_s"] == 900 * sc.dt
+    assert m["saturated_fraction"] == 101 / (sc.n_steps + 1)
+    assert m["path_length_m"] == 12.5 and m["min_separation_m"] is None
+    assert (m["peak_surge_force"], m["peak_yaw_moment"]) == (1.5, 0.2)
+    assert m["settling_time_s"] is None and m["final_hold_s"] == pytest.approx(5.0)
+    stats, status = _rows(capture_step=-1, last_unsettled_step=-1)
+    m = metrics_of_run(sc, stats, status, hunters, signals, invader)
+    assert m["captured"] is False and m["capture_time_s"] is None
+    assert m["settling_time_s"] == 0.0 and m["saturated_fraction"] == 0.0
+    with pytest.raises(ConfigError, match=r"stats: expected a row of 5 values.*shape \(4,\)"):
+        metrics_of_run(sc, stats[:4], status, hunters, signals, invader)
 
 
 # --- every metric of a real run against its recorded trajectory -------------------------
@@ -291,10 +329,14 @@ def test_settling_of_a_run_that_enters_early_and_holds_late():
 
 
 def test_metrics_name_what_ran_and_every_key_has_a_unit():
+    assert list(METRIC_KINDS) == list(METRIC_UNITS)  # one type per key, in the same order
     for name, sc in usvhunt.BUILTINS.items():
         m = usvhunt.simulate(replace(sc, t_final=1.0)).metrics()
         assert list(m)[: len(METRIC_KEYS)] == list(METRIC_KEYS), name
         assert set(m) <= set(METRIC_UNITS), (name, set(m) - set(METRIC_UNITS))
+        types = {"string": str, "int": int, "float": float, "bool": bool, "list": list}
+        for key, value in m.items():  # the sweep's column types
+            assert value is None or type(value) is types[METRIC_KINDS[key]], (name, key, value)
         assert (m["autopilot"], m["surge_reference"], m["derivative"]) == (
             sc.autopilot.kind, sc.autopilot.surge_reference, sc.autopilot.derivative
         )  # fmt: skip

@@ -32,7 +32,7 @@ from usvhunt.disturbance import Disturbance
 from usvhunt.engine import build_kernel
 from usvhunt.estimation import ESTIMATE, Sensing
 from usvhunt.invader import EvasiveMotion, PIDPair
-from usvhunt.layout import INVADER_SIGNALS, SIGNALS
+from usvhunt.layout import INVADER_SIGNALS, SIGNALS, Rates
 from usvhunt.safety import Safety
 from usvhunt.scenario import Hunter, Settling
 from usvhunt.simulation import run_batch, scenario_arrays
@@ -257,25 +257,18 @@ def compiled(case: Case, t, hs, p, inputs, est: Estimate | None):
             ("vy", est.vy),
         ):
             row[ESTIMATE.index(name)] = value
-    out = (np.empty((n, 8)), np.empty(8), np.empty((n, len(SIGNALS))))
-    scratch = (np.empty(len(INVADER_SIGNALS)), np.empty((n, 4)))
-    saturated = build_kernel(config).deriv(
-        float(t),
-        hs.copy(),
-        p.copy(),
-        a.vessel[0],
-        a.slots[0],
-        a.law[0],
-        a.gains[0],
-        a.invader_par[0],
-        a.disturbance[0],
-        np.ascontiguousarray(inputs),
-        a.env[0],
-        row,
-        *out,
-        *scratch,
+    out = Rates(
+        np.empty((n, 8)), np.empty(8), np.empty((n, len(SIGNALS))),
+        np.empty(len(INVADER_SIGNALS)), np.empty((n, 4)),
+    )  # fmt: skip
+    arrays = a._replace(
+        hunters=hs.copy()[None],
+        invader=p.copy()[None],
+        inputs=np.ascontiguousarray(inputs)[None],
+        estimate=row[None],
     )
-    return (*out, bool(saturated))
+    saturated = build_kernel(config).deriv(float(t), arrays, 0, out)
+    return (out.hunters, out.invader, out.signals, bool(saturated))
 
 
 def random_state(rng: np.random.Generator, case: Case):

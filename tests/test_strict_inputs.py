@@ -204,7 +204,8 @@ def test_an_int_where_a_float_belongs_is_a_number(tmp_path):
         ),
         (
             lambda d: d["invader"].update(velocity={"kind": "zigzag"}),
-            "invader.velocity.kind: unknown kind 'zigzag'",
+            "invader.velocity.kind: unknown kind 'zigzag'; choose one of "
+            "('constant', 'sinusoidal', 'evasive')",
         ),
         (
             lambda d: d["invader"].update(velocity={"vx": 0.2}),
@@ -341,7 +342,7 @@ def test_numpy_values_in_a_dict_are_numbers():
         (lambda: Scenario(hunters=HUNTERS, gains=3), "gains must be a Gains, got int"),
         (
             lambda: Scenario(hunters=HUNTERS, vessel={"m11": 1.0}),
-            "vessel must be a VesselParams, got dict",
+            "vessel must be a VesselParams or Choice, got dict",
         ),
         (
             lambda: Scenario(hunters=HUNTERS, current=None),
@@ -630,9 +631,11 @@ def test_show_is_readable():
     assert "alpha_d = -1.0471975511965976  # -60.00 deg" in text
     assert "dt = 0.01  # s" in text
     headers = [h for h, _ in _tables(text)[1:]]
-    for off in ("current", "limits", "safety", "sensing", "disturbance"):
+    for off in ("law", "current", "limits", "safety", "sensing", "disturbance"):
         assert off not in headers  # off and at defaults: not written ...
-    assert "# Off (defaults, not written): disturbance, current, limits, safety, sensing." in text
+    # (the paper's hunting law at its defaults is left out like the options)
+    note = "# Off (defaults, not written): law, disturbance, current, limits, safety, sensing."
+    assert note in text
     assert not re.search(r"^[uvr] = 0\.0$", text, re.M)  # ... nor the hunters' rest state
     # every angle comment is the value in degrees
     for value, deg in re.findall(r"= (\S+)  # (-?[\d.]+) deg$", text, re.M):

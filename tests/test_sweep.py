@@ -7,6 +7,8 @@ import json
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from usvhunt import sweep
 from usvhunt.cli import main
@@ -58,23 +60,97 @@ def test_sampling_depends_only_on_seed_and_run_index():
     assert other.sample(7)[1] != a[0]
 
 
-def test_default_initial_poses_follow_documented_disc():
-    spec, base = make({"runs": 200, "seed": 0})
+def test_default_initial_poses_are_the_ring_sampler_after_the_parameter_draws():
+    """Step 4 of the documented draw order: ring.random_starts around the invader's start."""
+    from usvhunt.ring import random_starts
+
+    spec, base = make(
+        {
+            "runs": 200,
+            "seed": 0,
+            "parameters": {"gains.k": {"dist": "uniform", "low": 0.1, "high": 0.2}},
+        }
+    )
     plan = sweep.SweepPlan(spec, base)
     xp, yp = base["invader"]["x"], base["invader"]["y"]
-    radii, headings = [], []
+    radii = []
     for i in range(200):
         _, data = plan.sample(i)
+        rng = np.random.default_rng(np.random.SeedSequence(0, spawn_key=(i,)))
+        k = rng.uniform(0.1, 0.2)  # step 3: the parameter first
+        want = random_starts(3, rng, center=(xp, yp), r_min=sweep.DEFAULT_R_MIN,
+                             r_max=sweep.DEFAULT_R_MAX)  # fmt: skip
+        assert data["gains"]["k"] == k
+        assert [[h["x"], h["y"], h["psi"]] for h in data["hunters"]] == want.tolist()
         for h in data["hunters"]:
-            radii.append(np.hypot(h["x"] - xp, h["y"] - yp))
-            headings.append(h["psi"])
             assert h["u"] == h["v"] == h["r"] == 0.0
+            radii.append(np.hypot(h["x"] - xp, h["y"] - yp))
     radii = np.array(radii)
-    assert radii.min() >= sweep.DEFAULT_R_MIN and radii.max() <= sweep.DEFAULT_R_MAX
-    assert -np.pi <= min(headings) and max(headings) <= np.pi
-    # area-uniform: half the points inside the radius that halves the annulus' area
-    r_half = np.sqrt(0.5 * (sweep.DEFAULT_R_MIN**2 + sweep.DEFAULT_R_MAX**2))
-    assert 0.4 < np.mean(radii < r_half) < 0.6
+    assert radii.min() >= sweep.DEFAULT_R_MIN - 1e-12 and radii.max() <= sweep.DEFAULT_R_MAX + 1e-12
+    # uniform in distance: half the radii below the middle radius (area-uniform: 30 %)
+    r_mid = 0.5 * (sweep.DEFAULT_R_MIN + sweep.DEFAULT_R_MAX)
+    assert 0.44 < np.mean(radii < r_mid) < 0.56
+
+
+# --- the one start-pose sampler ----------------------------------------------------------
+
+
+@given(
+    n=st.integers(1, 16),
+    seed=st.integers(0, 2**63),
+    r_min=st.floats(0.01, 100.0),
+    width=st.floats(0.0, 100.0),
+    center=st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)),
+    batch=st.none() | st.integers(1, 4),
+)
+def test_random_starts_lie_in_the_annulus_and_seeds_reproduce(n, seed, r_min, width, center, batch):
+    from usvhunt.ring import random_starts
+
+    r_max = r_min + width
+    kw = {"center": center, "r_min": r_min, "r_max": r_max, "batch": batch}
+    s = random_starts(n, np.random.default_rng(seed), **kw)
+    assert s.shape == ((n, 3) if batch is None else (batch, n, 3))
+    rho = np.hypot(s[..., 0] - center[0], s[..., 1] - center[1])
+    tol = 1e-12 * (r_max + abs(center[0]) + abs(center[1]))  # rounding of centre + ρ cos θ
+    assert np.all(rho >= r_min - tol) and np.all(rho <= r_max + tol)
+    assert np.all(s[..., 2] >= -np.pi) and np.all(s[..., 2] <= np.pi)
+    assert np.array_equal(s, random_starts(n, np.random.default_rng(seed), **kw))
+    assert not np.array_equal(s, random_starts(n, np.random.default_rng(seed + 1), **kw))
+    if batch == 1:
+        assert np.array_equal(
+            s[0], random_starts(n, np.random.default_rng(seed), **{**kw, "batch": None})
+        )
+
+
+def test_random_starts_draws_distance_then_angle_then_heading():
+    """The documented distribution and draw order; ring-12's starts (built with it) unchanged."""
+    from usvhunt.ring import random_starts
+    from usvhunt.scenario import get_scenario
+
+    def by_hand(n, seed, r_min, r_max, shape=None):
+        rng = np.random.default_rng(seed)
+        shape = n if shape is None else shape
+        rho = rng.uniform(r_min, r_max, shape)
+        theta = rng.uniform(-np.pi, np.pi, shape)
+        psi = rng.uniform(-np.pi, np.pi, shape)
+        return np.stack([rho * np.cos(theta), rho * np.sin(theta), psi], axis=-1)
+
+    ring = get_scenario("ring-12")
+    starts = [[h.x, h.y, h.psi] for h in ring.hunters]
+    assert np.array_equal(starts, by_hand(12, 12, 4.0, 15.0))  # to the bit
+    assert np.array_equal(
+        random_starts(12, np.random.default_rng(12), r_min=4.0, r_max=15.0), starts
+    )
+    big = random_starts(5, np.random.default_rng(0), r_min=2.0, r_max=6.0, batch=4000)
+    assert np.array_equal(big, by_hand(5, 0, 2.0, 6.0, (4000, 5)))
+    rho = np.hypot(big[..., 0], big[..., 1]).ravel()
+    theta = np.arctan2(big[..., 1], big[..., 0]).ravel()
+    # quartiles of U(2, 6) in distance, of U(-π, π) in polar angle and heading
+    assert np.quantile(rho, [0.25, 0.5, 0.75]) == pytest.approx([3.0, 4.0, 5.0], abs=0.05)
+    for angle in (theta, big[..., 2].ravel()):
+        assert np.quantile(angle, [0.25, 0.5, 0.75]) == pytest.approx(
+            [-np.pi / 2, 0.0, np.pi / 2], abs=0.05
+        )
 
 
 # --- spec validation -------------------------------------------------------------------
@@ -370,6 +446,31 @@ def test_resume_recomputes_only_missing_chunks(tmp_path):
     assert (again.computed, again.skipped) == (0, 4)
 
 
+def test_in_process_chunks_are_yielded_one_by_one_and_ctrl_c_passes():
+    """The in-process executor runs a chunk at submit: `completed` yields it (to be written)
+    before the next one starts; an error is the future's, KeyboardInterrupt propagates."""
+    calls = []
+
+    def chunk(k):
+        calls.append(k)
+        return 10 * k
+
+    results = sweep.completed(sweep.InProcessExecutor(), chunk, [(k, (k,)) for k in range(3)])
+    assert next(results) == (0, 0) and calls == [0]
+    assert list(results) == [(1, 10), (2, 20)] and calls == [0, 1, 2]
+    executor = sweep.InProcessExecutor()
+    assert isinstance(executor.submit(lambda: 1 / 0).exception(), ZeroDivisionError)
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        executor.submit(interrupted)
+    executor.shutdown()
+    with pytest.raises(RuntimeError, match="shutdown"):
+        executor.submit(chunk, 1)
+
+
 def test_existing_sweep_directory_and_bad_resume(tmp_path):
     data = {"runs": 1, "seed": 0, "overrides": SHORT}
     run(tmp_path, "a", data)
@@ -457,15 +558,82 @@ def test_with_choices_replaces_the_spec_preset_and_keeps_its_gain_overrides():
         sweep.with_choices(spec, autopilot="fuzzy")
 
 
-def test_every_built_in_can_be_the_base_of_a_sweep(tmp_path):
-    """No built-in is refused as a base (the evasive invader was, with a message about a
-    FunctionVelocity it does not have); an evasive sweep runs, the same table whatever the
-    chunking."""
+def assert_row_is_run_metrics(row: dict, metrics: dict, where: str) -> None:
+    """Every key ``usvhunt run`` writes is in the row, with the same value and type; every
+    other metric column (an option this run does not switch on) is null."""
+    from usvhunt.metrics import METRIC_KINDS
+
+    assert set(metrics) <= set(METRIC_KINDS), (where, set(metrics) - set(METRIC_KINDS))
+    for key, value in metrics.items():
+        assert row[key] == value, (where, key, row[key], value)
+        assert type(row[key]) is type(value), (where, key, type(row[key]), type(value))
+    for key in set(METRIC_KINDS) - set(metrics):
+        assert row[key] is None, (where, key, row[key])
+    assert row["settled"] == (metrics["settling_time_s"] is not None)
+    assert row["max_final_distance_error_m"] == max(metrics["final_distance_error_m"])
+
+
+def sampled_metrics(plan, run: int) -> dict:
+    """``simulate(...).metrics()`` of run ``run``'s sampled scenario: what `usvhunt run` writes."""
+    from usvhunt.scenario import scenario_from_dict
+    from usvhunt.simulation import simulate
+
+    sc = scenario_from_dict(plan.sample(run)[1])
+    return simulate(sc, record_every=sc.n_steps).metrics()
+
+
+def test_a_row_carries_every_metric_of_usvhunt_run_with_its_value(tmp_path):
+    """Two evasive runs (capture, saturation, Kalman sensing, path length): each row equals
+    simulate(...).metrics() of the same sampled scenario on every key, options included."""
+    data = {"base": "evasive", "runs": 2, "seed": 4, "overrides": {"t_final": 70.0}}
+    spec, base = sweep.spec_from_dict(data), sweep.base_scenario_data("evasive")
+    result = sweep.run_sweep(spec, base, tmp_path / "s", workers=0, threads=1, figures=False)
+    rows = pq.read_table(result.out / "runs.parquet").to_pylist()
+    plan = sweep.SweepPlan(spec, base)
+    captured = []
+    for i, row in enumerate(rows):
+        m = sampled_metrics(plan, i)
+        assert {"captured", "saturated_fraction", "sensing_noise_m", "path_length_m"} <= set(m)
+        assert_row_is_run_metrics(row, m, f"run {i}")
+        captured.append(m["captured"])
+    assert captured == [True, False], captured  # this seed: one capture time and one null
+    # The table's schema is fixed: a paper-constant sweep has the same metric columns.
+    other = sweep.SweepPlan(*make({"runs": 1, "seed": 0}))
+    assert sweep.table_schema(other).names == sweep.table_schema(plan).names
+
+
+def test_every_built_in_can_be_the_base_of_a_sweep(tmp_path, capsys):
+    """Every name of `usvhunt list` is a base (the evasive invader once was refused, with a
+    message about a FunctionVelocity it does not have); one short run of each gives the row
+    of `usvhunt run` on the sampled scenario."""
     from usvhunt.scenario import BUILTINS
 
-    for name in BUILTINS:
-        spec, base = sweep.spec_for_scenario(name, runs=1, seed=0)
-        assert base["name"] == name and spec.total_runs == 1
+    assert main(["list"]) == 0
+    names = [line.split()[0] for line in capsys.readouterr().out.splitlines() if line.strip()]
+    assert names == list(BUILTINS)
+    for name in names:
+        spec = sweep.spec_from_dict(
+            {"base": name, "runs": 1, "seed": 0, "overrides": {"t_final": 2.0}}
+        )
+        base = sweep.base_scenario_data(name)
+        assert base["name"] == name
+        out = tmp_path / name
+        result = sweep.run_sweep(spec, base, out, workers=0, threads=1, figures=False)
+        (row,) = pq.read_table(out / "runs.parquet").to_pylist()
+        assert row["status"] == "ok", (name, row["failure"])
+        m = sampled_metrics(sweep.SweepPlan(spec, base), 0)
+        if BUILTINS[name].disturbance.active:
+            # The sweep draws the disturbance from the run's stream (step 5), simulate from
+            # the scenario's seed: the same keys, and the same labels of what ran.
+            assert set(m) <= set(row), name
+            labels = ("scenario", "hunters", "gains", "autopilot", "dt", "t_final")
+            assert all(row[k] == m[k] for k in labels), name
+        else:
+            assert_row_is_run_metrics(row, m, name)
+        assert result.summary["base"] == name
+
+
+def test_an_evasive_sweep_is_the_same_table_whatever_the_chunking(tmp_path):
     spec = sweep.spec_from_dict(
         {"base": "evasive", "runs": 3, "seed": 3, "overrides": {"t_final": 20.0}}
     )

@@ -69,7 +69,7 @@ def test_existing_scheduler_gives_the_in_process_table(tmp_path, reference, clus
 
 
 def test_unreachable_scheduler_is_a_config_error(tmp_path, monkeypatch):
-    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr(sweep.execute, "CONNECT_TIMEOUT", 1.0)
     with pytest.raises(sweep.ConfigError, match=r"tcp://127\.0\.0\.1:9"):
         sweep.run_sweep(*spec_base(), tmp_path / "x", scheduler="tcp://127.0.0.1:9", figures=False)
     assert not (tmp_path / "x").exists()
@@ -110,7 +110,7 @@ def closed_port() -> int:
 def test_a_scheduler_address_that_is_no_dask_scheduler_fails_within_the_timeout(
     tmp_path, monkeypatch, capsys, silent_server
 ):
-    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr(sweep.execute, "CONNECT_TIMEOUT", 1.0)
     address, accepted = silent_server
     for where, needle in ((address, "no Dask scheduler answered within 1 s"),
                           (f"tcp://127.0.0.1:{closed_port()}", "cannot connect")):  # fmt: skip

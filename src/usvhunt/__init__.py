@@ -6,12 +6,16 @@ The public surface, in the order a newcomer meets it::
     scenario = usvhunt.get_scenario("paper-constant").with_gains("tuned")
     result = usvhunt.simulate(scenario)
     result.metrics()["settling_time_s"]
+
+Your own hunting law, hull or invader motion: :class:`HuntingLaw`, :class:`VesselModel`,
+:class:`InvaderMotion`, used in a scenario as a :class:`Choice` (docs/extending.md).
 """
 
 from .autopilot import GAIN_PRESETS, AutopilotOptions, Gains, PIDGains
 from .disturbance import Disturbance
 from .errors import ConfigError, SimulationDiverged, UsvhuntError
 from .invader import ConstantVelocity, FunctionVelocity, Invader, SinusoidalVelocity
+from .parts import Choice, HuntingLaw, InvaderMotion, VesselModel
 from .scenario import (
     BUILTINS,
     Hunter,
@@ -30,13 +34,16 @@ __all__ = [
     "BUILTINS",
     "GAIN_PRESETS",
     "AutopilotOptions",
+    "Choice",
     "ConfigError",
     "ConstantVelocity",
     "Disturbance",
     "FunctionVelocity",
     "Gains",
     "Hunter",
+    "HuntingLaw",
     "Invader",
+    "InvaderMotion",
     "PIDGains",
     "Scenario",
     "Settling",
@@ -44,6 +51,7 @@ __all__ = [
     "SimulationResult",
     "SinusoidalVelocity",
     "UsvhuntError",
+    "VesselModel",
     "VesselParams",
     "__version__",
     "get_scenario",

@@ -48,7 +48,9 @@ HOST_ONLY = frozenset(
     {
         "__init__.py", "__main__.py", "animation.py", "bench.py", "cli.py", "errors.py",
         "metrics.py", "output.py", "plots.py", "report.py", "reproduce.py", "ring.py",
-        "scenario.py", "simulation.py", "sweep.py",
+        "scenario.py", "simulation.py",
+        "sweep/__init__.py", "sweep/execute.py", "sweep/plan.py", "sweep/spec.py",
+        "sweep/summary.py",
         "envs/__init__.py", "envs/_render.py", "envs/baseline.py", "envs/core.py",
         "envs/gym_env.py", "envs/parallel.py",
     }
@@ -98,29 +100,37 @@ def _stabilise(dispatcher: Any, fn: Callable, key: str) -> Any:
     return dispatcher
 
 
-def part(fn: Callable | None = None, *, key: str = "", inline: bool = False) -> Any:
+def part(
+    fn: Callable | None = None, *, key: str = "", inline: bool = False, boundscheck: bool = False
+) -> Any:
     """Compile ``fn`` as a kernel part: nopython mode, not cached on disk, stable identity.
 
     Factories that build several variants of one closure pass a ``key`` naming the variant.
     ``inline=True`` marks the part ``alwaysinline`` for LLVM, whatever its inlining
     heuristics would decide (use as ``@part(inline=True)``); the lane kernel vectorises
     only a loop whose parts are all inlined. (numba's own ``inline="always"`` gives the
-    same speed but triples the compile time of the parallel kernels.)
+    same speed but triples the compile time of the parallel kernels.) ``boundscheck``
+    checks every index (user parts: an index beyond a row raises IndexError, not a read
+    of other memory).
     """
     if fn is None:
-        return lambda f: part(f, key=key, inline=inline)
+        return lambda f: part(f, key=key, inline=inline, boundscheck=boundscheck)
     fn = _rename(fn, key)
-    options = {"forceinline": True} if inline else {}
+    options: dict[str, Any] = {"forceinline": True} if inline else {}
+    if boundscheck:
+        options["boundscheck"] = True
     return _stabilise(numba.njit(cache=False, error_model="numpy", **options)(fn), fn, key)
 
 
-def kernel(fn: Callable, *, key: str, parallel: bool = False) -> Any:
+def kernel(fn: Callable, *, key: str, parallel: bool = False, cache: bool = True) -> Any:
     """Compile a composed closure ``fn`` with an on-disk cache entry keyed by ``key``.
 
-    ``key`` must name every build-time option captured by the closure.
+    ``key`` must name every build-time option captured by the closure. ``cache=False``
+    for a kernel composed with a user's part: the digest of :func:`source_digest` covers
+    this package only, so a cached kernel could outlive an edit of the user's module.
     """
     fn = _rename(fn, key)
-    disp = numba.njit(cache=True, parallel=parallel, error_model="numpy")(fn)
+    disp = numba.njit(cache=cache, parallel=parallel, error_model="numpy")(fn)
     return _stabilise(disp, fn, key)
 
 

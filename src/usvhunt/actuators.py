@@ -15,6 +15,7 @@ from pydantic import ConfigDict
 
 from ._jit import part
 from .errors import check_positive, set_checked
+from .parts import Option
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -65,3 +66,10 @@ def saturate(tau1, tau3, e_u, e_psi, tau1_max, tau3_max):
     t1, zu, s1 = _clip(tau1, tau1_max, e_u)
     t3, zp, s3 = _clip(tau3, tau3_max, e_psi)
     return t1, t3, zu, zp, s1 or s3
+
+
+#: The actuator options: unlimited, or saturated with anti-windup.
+PARTS = {
+    "none": Option("limits", "none", (no_limits,)),
+    "saturate": Option("limits", "saturate", (saturate,), feature="limits"),
+}

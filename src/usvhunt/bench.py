@@ -1,14 +1,20 @@
 """Throughput of the compiled engine: ``usvhunt bench``.
 
-:func:`bench` steps B randomised copies of the ``paper-constant`` closed loop (3 hunters
-each, dt = 0.01 s) for S steps and reports vehicle-steps per second,
-B × hunters × S / wall seconds, measured after a warm-up call (whose time, mostly
-compilation or loading the compiled kernel from numba's disk cache, is reported as
-``compile_s``). In the same process it measures the plain-Python baseline kept in
-``benchmarks/python_baseline.py`` (one vehicle at a time with the ``math`` module).
+:func:`bench` steps B randomised copies of one scenario's closed loop for S steps of its
+dt and reports vehicle-steps per second, B × hunters × S / wall seconds, measured after a
+warm-up call (whose time, mostly compilation or loading the compiled kernel from numba's
+disk cache, is reported as ``compile_s``). The scenario is ``paper-constant`` (3 hunters,
+dt = 0.01 s, the paper's parts) unless another is named (``usvhunt bench --scenario``: a
+built-in or a scenario file, so a user's own law, vessel or invader is benchmarked in the
+kernel its scenario composes, :meth:`usvhunt.scenario.Scenario.kernel_config`). In the
+same process it measures the plain-Python baseline kept in
+``benchmarks/python_baseline.py`` (one vehicle at a time with the ``math`` module; the
+paper-constant loop whatever the scenario).
 
-The copies differ in the hunters' initial poses, drawn like a sweep's default
-(:mod:`usvhunt.sweep`): ρ² ~ U(1, 100) m² around the invader, θ, ψ uniform.
+The copies are the scenario's kernel inputs (:func:`usvhunt.simulation.scenario_arrays`)
+tiled B times; they differ in the hunters' initial poses, drawn like a sweep's default
+(:func:`usvhunt.ring.random_starts`): distance ρ ~ U(1, 10) m from the invader, polar
+angle and heading ~ U(−π, π).
 No figure is a timed assertion anywhere in the test-suite; see ``docs/performance.md``.
 """
 
@@ -18,14 +24,23 @@ import importlib.util
 import math
 import resource
 import time
+from dataclasses import replace
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import ConfigError, check_integer
-from .simulation import BatchArrays, run_batch, scenario_arrays, use_lanes
+from .layout import STATE
+from .ring import START_R_MAX, START_R_MIN, random_starts
+from .simulation import BatchArrays, run_batch, scenario_arrays, stack_arrays, use_lanes
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+#: The scenario benchmarked unless another is named.
+DEFAULT_SCENARIO = "paper-constant"
 
 #: Where the plain-Python baseline lives in a source checkout.
 BASELINE_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "python_baseline.py"
@@ -42,48 +57,65 @@ def load_baseline():
     return module
 
 
-def bench_arrays(batch: int, rng: np.random.Generator) -> BatchArrays:
-    """B copies of ``paper-constant`` with randomised initial hunter poses (x, y, ψ)."""
-    from .scenario import get_scenario
+def bench_scenario(scenario: str | Path | Scenario = DEFAULT_SCENARIO) -> Scenario:
+    """The :class:`~usvhunt.scenario.Scenario` to bench: a built-in name, a file or one."""
+    from .scenario import Scenario, get_scenario
 
+    return scenario if isinstance(scenario, Scenario) else get_scenario(scenario)
+
+
+def _covering(sc: Scenario, steps: int) -> Scenario:
+    # The inputs that follow time (a prescribed invader path, sensing noise, ...) are built
+    # for the scenario's n_steps: a longer bench gets a scenario long enough for its steps.
+    return sc if steps <= sc.n_steps else replace(sc, t_final=steps * sc.dt)
+
+
+def bench_arrays(
+    batch: int, rng: np.random.Generator, scenario: str | Path | Scenario = DEFAULT_SCENARIO
+) -> BatchArrays:
+    """B copies of ``scenario`` (default ``paper-constant``) with random hunter poses (x, y, ψ).
+
+    The copies are its :func:`~usvhunt.simulation.scenario_arrays` tiled ``batch`` times;
+    the poses are :func:`usvhunt.ring.random_starts` around the invader's start in the
+    annulus of a sweep's default (``START_R_MIN`` … ``START_R_MAX`` = 1 … 10 m), one
+    (B, N) draw each of ρ, θ and ψ from ``rng``; everything else is the scenario's.
+    """
     check_integer("batch", batch, 1)
-    sc = get_scenario("paper-constant")
-    one = scenario_arrays(sc)
-    tiled = {
-        name: np.ascontiguousarray(np.repeat(getattr(one, name), batch, axis=0))
-        for name in BatchArrays.__dataclass_fields__
-    }
-    n = sc.n_hunters
-    rho = np.sqrt(rng.uniform(1.0, 100.0, (batch, n)))
-    theta = rng.uniform(0.0, 2.0 * math.pi, (batch, n))
-    hunters = tiled["hunters"]
-    hunters[:, :, 0] = sc.invader.x + rho * np.cos(theta)
-    hunters[:, :, 1] = sc.invader.y + rho * np.sin(theta)
-    hunters[:, :, 2] = rng.uniform(-math.pi, math.pi, (batch, n))
-    return BatchArrays(**tiled)
+    sc = bench_scenario(scenario)
+    arrays = stack_arrays([scenario_arrays(sc)] * batch)  # fresh, contiguous copies
+    starts = random_starts(sc.n_hunters, rng, center=(sc.invader.x, sc.invader.y),
+                           r_min=START_R_MIN, r_max=START_R_MAX, batch=batch)  # fmt: skip
+    arrays.hunters[:, :, [STATE.index("x"), STATE.index("y"), STATE.index("psi")]] = starts
+    return arrays
 
 
-def check_bench_size(batch: int, steps: int) -> None:
+def check_bench_size(
+    batch: int, steps: int, scenario: str | Path | Scenario = DEFAULT_SCENARIO
+) -> None:
     """Refuse, before anything is allocated, a bench that cannot fit in memory or time.
 
-    The B scenarios' inputs are held twice (the arrays and the kernel's working copy);
-    more than half the available memory is refused with the GiB needed, and the run time
-    is checked as for any run (:func:`usvhunt.simulation.check_run_size`).
+    The run time and output memory are checked as for any run
+    (:func:`usvhunt.simulation.check_run_size`, for the scenario's hunters); the B
+    scenarios' inputs are held twice (the arrays and the kernel's working copy), and more
+    than half the available memory is refused with the GiB needed.
     """
-    from .scenario import get_scenario
     from .simulation import available_memory, check_run_size
 
     check_integer("batch", batch, 1)
     check_integer("steps", steps, 1)
-    one = scenario_arrays(get_scenario("paper-constant"))
-    need = 2 * batch * sum(getattr(one, k).nbytes for k in BatchArrays.__dataclass_fields__)
+    sc = bench_scenario(scenario)
+    try:
+        check_run_size(batch=batch, hunters=sc.n_hunters, n_steps=steps, record_every=None)
+    except ConfigError as exc:  # name the options that set the size
+        raise ConfigError(f"--batch {batch} --steps {steps}: {exc}") from None
+    one = scenario_arrays(_covering(sc, steps))
+    need = 2 * batch * sum(getattr(one, k).nbytes for k in one._fields)
     available = available_memory()
     if need > 0.5 * available:
         raise ConfigError(
             f"batch ({batch}): the bench's inputs need {need / 2**30:.3g} GiB, more than half "
             f"the {available / 2**30:.3g} GiB of memory available; use a smaller --batch"
         )
-    check_run_size(batch=batch, hunters=one.hunters.shape[1], n_steps=steps, record_every=None)
 
 
 def _peak_rss_mb() -> float:
@@ -99,21 +131,26 @@ def bench(
     baseline_steps: int = 300,
     min_time: float = 0.3,
     lanes: bool | None = None,
+    scenario: str | Path | Scenario = DEFAULT_SCENARIO,
 ) -> dict[str, Any]:
     """Measure the engine's vehicle-steps per second and the plain-Python baseline.
 
-    ``batch`` B scenarios, ``steps`` S RK4 steps, ``threads`` numba threads (default: all;
-    one thread runs the serial kernel). The timed call is repeated until ``min_time`` [s]
-    has passed (at least once) and the best time is kept. Returns a dict with
-    ``vehicle_steps_per_s``, ``batch``, ``steps``, ``threads``, ``compile_s``,
-    ``baseline_vehicle_steps_per_s`` (None outside a source checkout), ``wall_s`` (best
-    timed call), ``repeats``, ``peak_rss_mb`` (of this process so far) and ``kernel``
-    (``"lanes"``, vectorised across scenarios, or ``"per-scenario"``; ``lanes`` forces
-    one or the other, default as :meth:`usvhunt.simulation.BatchStepper.advance`).
+    ``batch`` B copies of ``scenario`` (a built-in name, a scenario file or a
+    :class:`~usvhunt.scenario.Scenario`; default ``paper-constant``, :func:`bench_arrays`),
+    ``steps`` S RK4 steps of its dt, ``threads`` numba threads (default: all; one thread
+    runs the serial kernel), on the kernel of its ``kernel_config()``. The timed call is
+    repeated until ``min_time`` [s] has passed (at least once) and the best time is kept.
+    Returns a dict with ``vehicle_steps_per_s``, ``batch``, ``steps``, ``threads``,
+    ``compile_s``, ``baseline_vehicle_steps_per_s`` (None outside a source checkout),
+    ``wall_s`` (best timed call), ``repeats``, ``peak_rss_mb`` (of this process so far),
+    ``kernel`` (``"lanes"``, vectorised across scenarios, or ``"per-scenario"``; ``lanes``
+    forces one or the other, default as :meth:`usvhunt.simulation.BatchStepper.advance`),
+    ``scenario`` (its name), ``kernel_key`` (:attr:`usvhunt.engine.KernelConfig.key`, which
+    names its parts), ``hunters`` and ``dt`` [s].
     """
     import numba
 
-    from .engine import KernelConfig, build_kernel
+    from .engine import build_kernel
 
     check_integer("steps", steps, 1)
     max_threads = numba.config.NUMBA_NUM_THREADS
@@ -123,13 +160,15 @@ def bench(
         raise ConfigError(
             f"threads ({threads}) exceeds NUMBA_NUM_THREADS ({max_threads}) for this process"
         )
-    check_bench_size(batch, steps)
-    arrays = bench_arrays(batch, np.random.default_rng(seed))
-    config = KernelConfig()
+    sc = bench_scenario(scenario)
+    check_bench_size(batch, steps, sc)
+    sc = _covering(sc, steps)
+    config = sc.kernel_config()  # a user part that numba cannot compile is named here
+    arrays = bench_arrays(batch, np.random.default_rng(seed), sc)
     parallel = threads > 1
     n_hunters = arrays.hunters.shape[1]
     lanes = use_lanes(build_kernel(config), batch, lanes)
-    kw = {"dt": 0.01, "record_every": None, "parallel": parallel, "threads": threads}
+    kw = {"dt": sc.dt, "record_every": None, "parallel": parallel, "threads": threads}
     kw["lanes"] = lanes
     t0 = time.perf_counter()
     run_batch(config, arrays, n_steps=1, **kw)  # compile or load from the disk cache
@@ -153,6 +192,10 @@ def bench(
         "repeats": repeats,
         "peak_rss_mb": _peak_rss_mb(),
         "kernel": "lanes" if lanes else "per-scenario",
+        "scenario": sc.name,
+        "kernel_key": config.key,
+        "hunters": n_hunters,
+        "dt": sc.dt,
     }
 
 
@@ -160,15 +203,19 @@ def bench_text(result: dict[str, Any]) -> str:
     """Human-readable lines for a :func:`bench` result."""
     base = result["baseline_vehicle_steps_per_s"]
     lines = [
-        f"paper-constant closed loop, B = {result['batch']} x 3 hunters, S = {result['steps']} "
-        f"steps, {result['threads']} thread(s), {result['kernel']} kernel",
+        f"{result['scenario']} closed loop, B = {result['batch']} x {result['hunters']} "
+        f"hunters, S = {result['steps']} steps of {result['dt']:g} s, {result['threads']} "
+        f"thread(s), {result['kernel']} kernel",
+        f"  kernel key   {result['kernel_key']}",
         f"  engine       {result['vehicle_steps_per_s']:.3g} vehicle-steps/s "
         f"(best of {result['repeats']}: {1e3 * result['wall_s']:.2f} ms)",
         f"  compile/load {result['compile_s']:.2f} s (warm-up, not in the figure above)",
     ]
-    if base is not None:
+    if base is not None and result["scenario"] == DEFAULT_SCENARIO:
         ratio = result["vehicle_steps_per_s"] / base
         lines.append(f"  plain Python {base:.3g} vehicle-steps/s (engine is {ratio:.0f}x faster)")
+    elif base is not None:  # the baseline is the paper-constant loop: no ratio to another
+        lines.append(f"  plain Python {base:.3g} vehicle-steps/s (the {DEFAULT_SCENARIO} loop)")
     else:
         lines.append("  plain Python baseline not found (benchmarks/ is in the source checkout)")
     lines.append(f"  peak RSS     {result['peak_rss_mb']:.0f} MB")

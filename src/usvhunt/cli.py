@@ -341,7 +341,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from .bench import bench, bench_text
 
-    result = bench(batch=args.batch, steps=args.steps, threads=args.threads, lanes=args.lanes)
+    result = bench(
+        batch=args.batch,
+        steps=args.steps,
+        threads=args.threads,
+        lanes=args.lanes,
+        scenario=args.scenario,
+    )
     print(json.dumps(result) if args.json else bench_text(result))
     return 0
 
@@ -571,6 +577,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("bench", help="measure the engine's throughput (vehicle-steps/s)")
+    p.add_argument(
+        "--scenario",
+        default="paper-constant",
+        metavar="NAME_OR_FILE",
+        help="built-in scenario or scenario TOML file whose kernel is measured, its own "
+        "law, vessel and invader included (default: paper-constant)",
+    )
     p.add_argument("--batch", type=_positive_int, default=1000, help="scenarios B")
     p.add_argument("--steps", type=_positive_int, default=1000, help="RK4 steps S")
     p.add_argument("--threads", type=_positive_int, help="numba threads (default: all cores)")
@@ -580,7 +593,7 @@ def build_parser() -> argparse.ArgumentParser:
         action=argparse.BooleanOptionalAction,
         default=None,
         help="force (--lanes) or forbid (--no-lanes) the kernel vectorised across scenarios "
-        "(default: used from 16 scenarios on)",
+        "(default: used from 128 scenarios on, one full block; same results either way)",
     )
     p.set_defaults(func=_cmd_bench)
 

@@ -26,6 +26,7 @@ from pydantic import ConfigDict
 from ._jit import part
 from .errors import MAX_ANGLE, MAX_SPEED, check_bool, check_finite, check_nonnegative, set_checked
 from .layout import CURRENT
+from .parts import Option
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -84,3 +85,12 @@ def uniform_current(t, env):
         env[c] + env[c + 2] * s, env[c + 1] + env[c + 3] * s,
         env[c + 2] * rate, env[c + 3] * rate,
     )  # fmt: skip
+
+
+#: The current options: still water; a current every vessel drifts in that the law
+#: ignores (``drift``); or one the law compensates (``compensated``).
+PARTS = {
+    "none": Option("current", "none", (no_current,)),
+    "drift": Option("current", "drift", (uniform_current,), feature="current"),
+    "compensated": Option("current", "compensated", (uniform_current,), feature="current"),
+}

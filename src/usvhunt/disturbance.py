@@ -30,6 +30,7 @@ from .errors import (
     check_positive,
     set_checked,
 )
+from .parts import Option
 
 CHANNELS = ("u", "v", "r", "psi")
 #: Most sine components per channel: the kernels sum all of them for every hunter at
@@ -122,3 +123,11 @@ def _channel(t, d, i, c):
 def multisine_disturbance(t, d, i):
     """(d_u, d_v, d_r, d_ψ) of hunter i at time t; ``d`` (N, 4, M, 3) from :meth:`sample`."""
     return _channel(t, d, i, 0), _channel(t, d, i, 1), _channel(t, d, i, 2), _channel(t, d, i, 3)
+
+
+#: The disturbance options. ``multisine`` runs in the per-scenario kernel only (its
+#: per-hunter tables are not laid out for the lane kernel).
+PARTS = {
+    "none": Option("disturbance", "none", (no_disturbance,)),
+    "multisine": Option("disturbance", "multisine", (multisine_disturbance,), lanes=False),
+}

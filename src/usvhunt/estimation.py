@@ -32,6 +32,7 @@ from .errors import (
     set_checked,
 )
 from .layout import SENSE
+from .parts import Option
 
 #: Layout of one scenario's estimator row.
 ESTIMATE = ("t_fix", "x", "vx", "pxx", "pxv", "pvv", "y", "vy", "pyy", "pyv", "pvv_y")
@@ -152,3 +153,14 @@ def initial_estimate() -> np.ndarray:
     """An estimator row before the first fix (NaN: using it before a fix is an error)."""
     row = np.full(len(ESTIMATE), math.nan)
     return row
+
+
+#: The sensing options: ``(believe, fix)`` parts. ``believe(t, p, iout, est)`` gives what the
+#: hunters believe of the invader (x, y, vx, vy, ax, ay); ``fix(step, t, p, est, noise,
+#: env)`` folds a measurement into the estimate at a step point.
+PARTS = {
+    "truth": Option("sensing", "truth", (true_invader, no_fix)),
+    "kalman": Option(
+        "sensing", "kalman", (estimated_invader, kalman_fix), lanes=False, feature="sensing"
+    ),
+}

@@ -21,11 +21,15 @@ term −ω l_i (−sin α_i, cos α_i), which keeps Ė = −kE exact; ω = 0 is 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
+from pydantic import ConfigDict
 
 from ._jit import part
+from .errors import check_positive, set_checked
 from .geometry import range_bearing, wrap_angle
+from .parts import HuntingLaw, register
 
 
 @part(inline=True)
@@ -142,3 +146,47 @@ def drift_vector(dist: float, alpha: float, up: float, vp: float, psi_p: float) 
             (up * math.sin(a) + vp * math.cos(a)) / dist,
         ]
     )
+
+
+@part(inline=True)
+def paper_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, p):
+    """The paper's law as a :class:`~usvhunt.parts.HuntingLaw`: V_id and V̇_id of eq. (17).
+
+    ``p = [k]``; see :func:`desired_velocity`. It looks at no other hunter.
+    """
+    vdx, vdy, adx, ady, _, _, _ = desired_velocity(
+        target[0], target[1], target[2], target[3], target[4], target[5], x, y, vx, vy,
+        l_d, alpha_d, alpha_rate, p[0],
+    )  # fmt: skip
+    return vdx, vdy, adx, ady
+
+
+@dataclass(frozen=True, kw_only=True)
+class PaperLawParams:
+    """The paper's law: gain ``k`` [1/s] of Ė = −kE.
+
+    None takes the scenario's ``gains.k`` (the paper's gain sets give k beside the
+    autopilot's PID gains).
+    """
+
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    k: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.k is not None:
+            set_checked(self, "k", check_positive("k", self.k))
+
+
+def _pack_paper(params: PaperLawParams, gains) -> np.ndarray:
+    return np.array([gains.k if params.k is None else params.k])
+
+
+#: The paper's hunting law, eq. (17) in its earth form (with the rotating-ring term).
+PAPER_LAW = register(
+    HuntingLaw(
+        "paper", params=PaperLawParams, velocity=paper_velocity, pack=_pack_paper,
+        min_params=1, builtin=True,
+        description="Lyapunov law of Theorem 1, eq. (17): E decays as e^(-kt)",
+    )
+)  # fmt: skip

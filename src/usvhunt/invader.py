@@ -13,11 +13,14 @@ given (ERRATA 8, 11). Three models:
   limited speed (:func:`evasive_rates`).
 
 Each model packs itself into a flat parameter row; the matching compiled part evaluates it.
-All parts share the signature ``rates(t, p, hunters, params, vessel, dp, out)``: ``p`` is
-the invader state row (layout :data:`usvhunt.layout.STATE`), ``hunters`` the hunters' states
-(used by the evasive model), ``vessel`` the vessel parameter row, ``dp`` receives dp/dt, and
-``out`` receives ``[vx, vy, ax, ay, ψ]`` (velocity m/s and acceleration m/s² through the
-water, heading rad; the engine adds any ocean current).
+Each is an :class:`~usvhunt.parts.InvaderMotion` part with the signature
+``rates(t, p, others, params, nominal, dp, out)``: ``p`` is the invader state row (layout
+:data:`usvhunt.layout.STATE`), ``others`` the hunters' states (8, N) (used by the evasive
+model), ``nominal`` the hunters' diagonal vessel model, ``dp`` receives dp/dt, and ``out``
+receives ``[vx, vy, ax, ay, ψ, vx, vy]`` (velocity m/s and acceleration m/s² through the
+water, heading rad; the engine adds any ocean current). A user's motion is a part of the
+same kind, given as ``invader.velocity = Choice("invader", ...)`` (or ``kind =
+"module:attr"`` in a file).
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ from .errors import (
     check_str,
     set_checked,
 )
+from .parts import Choice, InvaderMotion, register
 from .trig import sincos
 from .vessel import vessel_rates
 
@@ -183,34 +187,44 @@ class Invader:
     def __post_init__(self) -> None:
         for name in ("x", "y"):
             set_checked(self, name, check_finite(name, getattr(self, name), MAX_COORDINATE, "m"))
-        models = (ConstantVelocity, SinusoidalVelocity, FunctionVelocity, EvasiveMotion)
+        models = (ConstantVelocity, SinusoidalVelocity, FunctionVelocity, EvasiveMotion, Choice)
         check_instance("velocity", self.velocity, models)
+        if isinstance(self.velocity, Choice) and self.velocity.kind != "invader":
+            raise ConfigError(
+                f"velocity: a Choice of kind 'invader' is needed, got {self.velocity.kind!r}",
+                field="velocity",
+            )
         if self.heading is not None:
             set_checked(self, "heading", check_finite("heading", self.heading, MAX_ANGLE, "rad"))
 
     @property
+    def motion(self) -> InvaderMotion:
+        """The part that moves this invader."""
+        if isinstance(self.velocity, Choice):
+            return self.velocity.part
+        return _MOTION_OF[type(self.velocity)]
+
+    @property
     def model(self) -> str:
-        """Name of the compiled part that evaluates this invader."""
-        if isinstance(self.velocity, FunctionVelocity):
-            return "sampled"
-        if isinstance(self.velocity, EvasiveMotion):
-            return "evasive"
-        return "harmonic"
+        """Name of the part that moves this invader (``module:attr`` for a user's)."""
+        from .parts import reference
+
+        return reference(self.motion)
 
     def params(self, dt: float, n_steps: int) -> np.ndarray:
         """The flat parameter row of the compiled part (``dt``, ``n_steps`` for sampling)."""
+        from .parts import pack_row
+
         heading = math.nan if self.heading is None else float(self.heading)
         vel = self.velocity
-        if isinstance(vel, ConstantVelocity):
-            return np.array([heading, vel.vx, 0.0, 0.0, 0.0, vel.vy, 0.0, 0.0, 0.0])
-        if isinstance(vel, SinusoidalVelocity):
-            return np.array(
-                [heading, vel.vx, vel.ax, vel.wx, vel.phx, vel.vy, vel.ay, vel.wy, vel.phy]
+        params = vel.params if isinstance(vel, Choice) else vel
+        row = pack_row(self.motion, params, heading, dt, n_steps)
+        if row.size < self.motion.min_params:
+            raise ConfigError(
+                f"invader {self.model!r}: pack gave {row.size} parameters, fewer than its "
+                f"min_params = {self.motion.min_params}"
             )
-        if isinstance(vel, EvasiveMotion):
-            strategy = 0.0 if vel.strategy == "nearest" else 1.0
-            return np.array([heading, strategy, vel.max_speed, *vel.gains.as_row()])
-        return np.concatenate([[heading, 0.5 * dt], sample_velocity(vel, dt, n_steps).ravel()])
+        return row
 
     def initial_state(self) -> np.ndarray:
         """Invader state row ``[x, y, ψ, u, v, r, 0, 0]``.
@@ -301,14 +315,15 @@ def _prescribed(vx, vy, ax, ay, heading, dp, out):
 
 @part
 def _flee_direction(p, hunters, strategy):
+    """The flight course [rad]; ``hunters`` (8, N) states (``hunters[0, j]`` = x_j)."""
     xp, yp = p[0], p[1]
-    n = hunters.shape[0]
+    n = hunters.shape[1]
     if strategy == 0.0:
         fx = 0.0
         fy = 0.0
         for j in range(n):
-            dx = xp - hunters[j, 0]
-            dy = yp - hunters[j, 1]
+            dx = xp - hunters[0, j]
+            dy = yp - hunters[1, j]
             d2 = dx * dx + dy * dy
             w = 1.0 / (d2 * math.sqrt(d2))
             fx += w * dx
@@ -316,7 +331,7 @@ def _flee_direction(p, hunters, strategy):
         return math.atan2(fy, fx)
     theta = np.empty(n)
     for j in range(n):
-        theta[j] = math.atan2(hunters[j, 1] - yp, hunters[j, 0] - xp)
+        theta[j] = math.atan2(hunters[1, j] - yp, hunters[0, j] - xp)
     theta.sort()
     best = theta[0] + 2.0 * math.pi - theta[n - 1]
     mid = theta[n - 1] + 0.5 * best
@@ -353,3 +368,46 @@ def evasive_rates(t, p, hunters, params, vessel, dp, out):
     out[4] = psi
     out[5] = dx
     out[6] = dy
+
+
+def _pack_harmonic(vel, heading: float, dt: float, n_steps: int) -> np.ndarray:
+    if isinstance(vel, ConstantVelocity):
+        return np.array([heading, vel.vx, 0.0, 0.0, 0.0, vel.vy, 0.0, 0.0, 0.0])
+    return np.array([heading, vel.vx, vel.ax, vel.wx, vel.phx, vel.vy, vel.ay, vel.wy, vel.phy])
+
+
+def _pack_sampled(vel: FunctionVelocity, heading: float, dt: float, n_steps: int) -> np.ndarray:
+    return np.concatenate([[heading, 0.5 * dt], sample_velocity(vel, dt, n_steps).ravel()])
+
+
+def _pack_evasive(vel: EvasiveMotion, heading: float, dt: float, n_steps: int) -> np.ndarray:
+    strategy = 0.0 if vel.strategy == "nearest" else 1.0
+    return np.array([heading, strategy, vel.max_speed, *vel.gains.as_row()])
+
+
+#: The built-in motions. Their rows: harmonic and evasive 9 entries; a sampled row is
+#: [heading, h] and at least two velocity samples (its index is clamped into the table).
+HARMONIC = register(
+    InvaderMotion(
+        "harmonic", params=(ConstantVelocity, SinusoidalVelocity), rates=harmonic_rates,
+        pack=_pack_harmonic, min_params=9, builtin=True,
+        description="constant or sinusoidal prescribed velocity (paper section 4)",
+    )
+)  # fmt: skip
+SAMPLED = register(
+    InvaderMotion(
+        "sampled", params=FunctionVelocity, rates=sampled_rates, pack=_pack_sampled,
+        min_params=6, builtin=True, description="a Python function of time, sampled",
+    )
+)  # fmt: skip
+EVASIVE = register(
+    InvaderMotion(
+        "evasive", params=EvasiveMotion, rates=evasive_rates, pack=_pack_evasive,
+        min_params=9, lanes=False, feature="evasive", builtin=True,
+        description="an underactuated vessel fleeing the hunters",
+    )
+)  # fmt: skip
+_MOTION_OF = {
+    ConstantVelocity: HARMONIC, SinusoidalVelocity: HARMONIC, FunctionVelocity: SAMPLED,
+    EvasiveMotion: EVASIVE,
+}  # fmt: skip

@@ -2,10 +2,15 @@
 
 Every kernel array is plain float64 (int64 for ``status``) with leading axes (batch,
 vehicle). The names below give the meaning of the last axis; compiled parts index with the
-offsets here (numba freezes them as constants).
+offsets here (numba freezes them as constants). The bundles at the end are the typed
+argument groups of the kernel entry points.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
 
 #: State components of every vehicle; z_u and z_ψ are the autopilot's integrator states.
 STATE = ("x", "y", "psi", "u", "v", "r", "z_u", "z_psi")
@@ -37,3 +42,112 @@ STATUS = (
 )  # fmt: skip
 #: Tolerances row: settling thresholds on max|e_l| [m], max|e_α| [rad]; capture hold [steps].
 TOL = ("distance", "bearing", "hold_steps")
+#: Ring slot columns per hunter: radius l_d [m], bearing α_d(0) [rad], rate α̇_d [rad/s]
+#: (α_d(t) = α_d(0) + α̇_d t).
+SLOT = ("l_d", "alpha_d", "alpha_rate")
+#: The diagonal model every autopilot (and an evasive invader) is built on: the ``nominal``
+#: row of a vessel part (:class:`usvhunt.parts.VesselModel`).
+NOMINAL = ("m11", "m22", "m33", "d11", "d22", "d33")
+
+
+class KernelArrays(NamedTuple):
+    """The inputs of the compiled kernels for B scenarios of N hunters: one typed bundle.
+
+    numba passes a NamedTuple of arrays as one argument, so the kernels, ``deriv`` and the
+    Python side (:mod:`usvhunt.simulation`) name the arrays the same way. Shapes (float64,
+    C order; P_* are the widths of the parts' parameter rows):
+
+    ================  ==================  ==================================================
+    field             shape               content
+    ================  ==================  ==================================================
+    ``hunters``       (B, N, 8)           :data:`STATE` per hunter; integrated in place
+    ``invader``       (B, 8)              :data:`STATE` of the invader; integrated in place
+    ``vessel``        (B, P_vessel)       the vessel part's parameter row
+    ``nominal``       (B, 6)              :data:`NOMINAL`: the autopilot's diagonal model
+    ``slots``         (B, N, 3)           :data:`SLOT` per hunter
+    ``law``           (B, P_law)          the hunting-law part's parameter row
+    ``gains``         (B, 9)              :data:`GAINS`
+    ``invader_par``   (B, P_invader)      the invader part's parameter row
+    ``disturbance``   (B, N, 4, M, 3)     amplitude, ω, φ per channel and component
+    ``inputs``        (B, N, 2)           external inputs (``control`` forces/references)
+    ``env``           (B, 13)             :data:`ENV`: current, limits, safety, sensing
+    ``estimate``      (B, 11)             the invader estimate (``estimation.ESTIMATE``)
+    ``noise``         (B, K, 2)           standard-normal draws of the position fixes
+    ================  ==================  ==================================================
+    """
+
+    hunters: np.ndarray
+    invader: np.ndarray
+    vessel: np.ndarray
+    nominal: np.ndarray
+    slots: np.ndarray
+    law: np.ndarray
+    gains: np.ndarray
+    invader_par: np.ndarray
+    disturbance: np.ndarray
+    inputs: np.ndarray
+    env: np.ndarray
+    estimate: np.ndarray
+    noise: np.ndarray
+
+    @property
+    def batch(self) -> int:
+        """Number of scenarios B."""
+        return self.hunters.shape[0]
+
+    def copy(self) -> KernelArrays:
+        """A deep copy (the kernel integrates ``hunters`` and ``invader`` in place)."""
+        return KernelArrays(*(a.copy() for a in self))
+
+
+class Span(NamedTuple):
+    """Which steps one kernel call integrates and which it records (all absolute steps).
+
+    Steps ``step0`` … ``step0 + n_steps`` of width ``dt`` [s]; samples at ``rec0 +
+    j·record_every`` and at ``rec_end``; ``observe_first`` = 0 says the first step point
+    was observed (metrics) by the previous call, so that each point counts once.
+    """
+
+    step0: int
+    n_steps: int
+    dt: float
+    rec0: int
+    record_every: int
+    rec_end: int
+    observe_first: int
+
+
+class Records(NamedTuple):
+    """Record buffers of R samples (R = 0 records nothing).
+
+    ``hunters`` (R, B, N, 8), ``invader`` (R, B, 5), ``signals`` (R, B, N, 7) in the
+    :data:`STATE`, :data:`INVADER_RECORD` and :data:`SIGNALS` layouts.
+    """
+
+    hunters: np.ndarray
+    invader: np.ndarray
+    signals: np.ndarray
+
+
+class Rates(NamedTuple):
+    """Output buffers of one scenario's right-hand side (``Kernel.deriv``).
+
+    ``hunters`` (N, 8) dh/dt, ``invader`` (8,) dp/dt, ``signals`` (N, 7) :data:`SIGNALS`,
+    ``invader_signals`` (7,) :data:`INVADER_SIGNALS`, ``ground`` (N, 4) each hunter's
+    ground velocity (vx, vy) and cos ψ, sin ψ.
+    """
+
+    hunters: np.ndarray
+    invader: np.ndarray
+    signals: np.ndarray
+    invader_signals: np.ndarray
+    ground: np.ndarray
+
+
+N_STATE, N_SIGNALS, N_INVADER_SIGNALS = len(STATE), len(SIGNALS), len(INVADER_SIGNALS)
+N_INVADER_RECORD, N_GAINS, N_ENV = len(INVADER_RECORD), len(GAINS), len(ENV)
+N_STATS, N_STATUS, N_TOL, N_SLOT, N_NOMINAL = (
+    len(STATS), len(STATUS), len(TOL), len(SLOT), len(NOMINAL),
+)  # fmt: skip
+#: Columns of the external ``inputs`` per hunter (τ1, τ3 or u_ref, ψ_ref).
+N_INPUTS = 2

@@ -1,7 +1,9 @@
 """Hunting-quality metrics, computed from final states and the kernel's online statistics.
 
-All functions take numpy arrays whose last axis is the hunter axis and work for any
-leading (batch) axes, so a sweep computes the same numbers for every run at once.
+:func:`metrics_of_run` is the one definition of a run's metrics (metrics.json of
+``usvhunt run``, one row of a sweep's table): from the scenario, its rows of online
+statistics and status, and the final recorded sample. The building blocks below take numpy
+arrays whose last axis is the hunter axis and work for any leading (batch) axes.
 """
 
 from __future__ import annotations
@@ -10,8 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import check_integer, check_nonnegative, check_positive
+from .errors import ConfigError, check_integer, check_nonnegative, check_positive
 from .geometry import wrap
+from .layout import STATS, STATUS
 
 #: Keys of metrics.json every run has, in order (:func:`feature_metrics` adds the keys of
 #: the options a scenario switches on). Units are in :data:`METRIC_UNITS`.
@@ -74,6 +77,46 @@ METRIC_UNITS = {
     "sensing_noise_m": "m",
     "sensing_period_s": "s",
     "current_compensated": "",
+}
+
+#: The type of every key's value, as a sweep's table stores it (one column per key):
+#: ``"string"``, ``"int"``, ``"float"``, ``"bool"`` or ``"list"`` (of floats: one per hunter,
+#: or per gap of the ring). Any value may be None: not finite (the separation of a single
+#: hunter), not happened (no settling, no capture), or an input limit left free.
+METRIC_KINDS = {
+    "scenario": "string",
+    "hunters": "int",
+    "gains": "string",
+    "autopilot": "string",
+    "surge_reference": "string",
+    "derivative": "string",
+    "dt": "float",
+    "t_final": "float",
+    "settling_distance_m": "float",
+    "settling_bearing_rad": "float",
+    "settling_hold_s": "float",
+    "final_distance_error_m": "list",
+    "final_bearing_error_rad": "list",
+    "settling_time_s": "float",
+    "final_hold_s": "float",
+    "final_spacing_rad": "list",
+    "heading_spread_rad": "float",
+    "course_error_rad": "float",
+    "min_separation_m": "float",
+    "peak_surge_force": "float",
+    "peak_yaw_moment": "float",
+    "captured": "bool",
+    "capture_time_s": "float",
+    "capture_hold_s": "float",
+    "saturated_fraction": "float",
+    "tau1_limit_N": "float",
+    "tau3_limit_Nm": "float",
+    "path_length_m": "float",
+    "ring_rate_rad_per_s": "float",
+    "safety_radius_m": "float",
+    "sensing_noise_m": "float",
+    "sensing_period_s": "float",
+    "current_compensated": "bool",
 }
 
 
@@ -175,14 +218,89 @@ def _plain(value: Any) -> Any:
 def run_metrics(result) -> dict[str, Any]:
     """The metrics.json dictionary of one :class:`~usvhunt.simulation.SimulationResult`.
 
-    Names what ran (scenario, gains preset, autopilot kind and options, the settling
-    criterion) beside the metrics; units in :data:`METRIC_UNITS`.
+    :func:`metrics_of_run` on the result's scenario, online statistics and final sample.
     """
-    sc = result.scenario
-    final = final_metrics(result.hunters[-1], result.signals[-1], result.invader[-1])
+    stats = _row(STATS, min_separation=result.min_separation, peak_tau1=result.peak_tau1,
+                 peak_tau3=result.peak_tau3, path_length=result.path_length,
+                 saturated_steps=result.saturated_steps)  # fmt: skip
+    status = _row(STATUS, last_unsettled_step=result.last_unsettled_step,
+                  capture_step=result.capture_step)  # fmt: skip
+    return metrics_of_run(
+        result.scenario, stats, status, result.hunters[-1], result.signals[-1], result.invader[-1]
+    )
+
+
+def _row(names: tuple[str, ...], **values: float) -> np.ndarray:
+    """A row in the layout ``names`` holding ``values`` by name (0 elsewhere)."""
+    row = np.zeros(len(names))
+    for name, value in values.items():
+        row[names.index(name)] = value
+    return row
+
+
+def _named(what: str, row: Any, names: tuple[str, ...]) -> dict[str, float]:
+    """``row`` (a sequence in the layout ``names``) as a dict by name; refuses another width."""
+    row = np.asarray(row)
+    if row.shape != (len(names),):
+        raise ConfigError(
+            f"{what}: expected a row of {len(names)} values ({', '.join(names)}), "
+            f"got shape {row.shape}"
+        )
+    return dict(zip(names, row.tolist(), strict=True))
+
+
+def metrics_of_run(
+    scenario,
+    stats: Any,
+    status: Any,
+    hunters: np.ndarray,
+    signals: np.ndarray,
+    invader: np.ndarray,
+) -> dict[str, Any]:
+    """The metrics.json dictionary of one run, from plain data: the one definition.
+
+    ``scenario`` the :class:`~usvhunt.scenario.Scenario` that ran; ``stats`` its row of
+    online statistics in the :data:`~usvhunt.layout.STATS` layout and ``status`` its row in
+    the :data:`~usvhunt.layout.STATUS` layout (as :func:`usvhunt.simulation.run_batch`
+    returns them: only ``last_unsettled_step`` and ``capture_step`` of ``status`` are read);
+    ``hunters`` (N, 8), ``signals`` (N, 7) and ``invader`` (5,) the final recorded sample.
+
+    Returns the keys of :data:`METRIC_KEYS` in that order (what ran: scenario, gains preset,
+    autopilot kind and options, the settling criterion; then the metrics), followed by
+    those of :func:`feature_metrics` for the options the scenario switches on. Values are
+    JSON-ready: lists for per-hunter quantities, None for what is not finite (the
+    separation of one hunter) or did not happen. Units in :data:`METRIC_UNITS`, Python
+    types in :data:`METRIC_KINDS`. ``usvhunt run`` (metrics.json) and ``usvhunt sweep``
+    (one table row per run) both call this.
+    """
+    sc = scenario
+    stats = _named("stats", stats, STATS)
+    status = _named("status", status, STATUS)
+    final = final_metrics(np.asarray(hunters), np.asarray(signals), np.asarray(invader))
     st = sc.settling
-    last = result.last_unsettled_step
+    last = int(status["last_unsettled_step"])
     out: dict[str, Any] = {
+        **scenario_labels(sc),
+        **final,
+        "settling_time_s": settling_time(last, sc.dt, sc.n_steps, hold=st.hold),
+        "final_hold_s": final_hold(last, sc.dt, sc.n_steps),
+        "min_separation_m": stats["min_separation"],
+        "peak_surge_force": stats["peak_tau1"],
+        "peak_yaw_moment": stats["peak_tau3"],
+    }
+    metrics = {key: _plain(out[key]) for key in METRIC_KEYS}
+    metrics.update(_feature_metrics(sc, stats, status))
+    return metrics
+
+
+def scenario_labels(scenario) -> dict[str, Any]:
+    """The keys of :data:`METRIC_KEYS` that name what ran (no outcome), in that order.
+
+    What a sweep row of a run that diverged still carries.
+    """
+    sc = scenario
+    st = sc.settling
+    return {
         "scenario": sc.name,
         "hunters": sc.n_hunters,
         "gains": sc.gains_label,
@@ -194,16 +312,7 @@ def run_metrics(result) -> dict[str, Any]:
         "settling_distance_m": st.distance,
         "settling_bearing_rad": st.bearing,
         "settling_hold_s": st.hold,
-        **final,
-        "settling_time_s": settling_time(last, sc.dt, sc.n_steps, hold=st.hold),
-        "final_hold_s": final_hold(last, sc.dt, sc.n_steps),
-        "min_separation_m": result.min_separation,
-        "peak_surge_force": result.peak_tau1,
-        "peak_yaw_moment": result.peak_tau3,
     }
-    metrics = {key: _plain(out[key]) for key in METRIC_KEYS}
-    metrics.update(feature_metrics(result))
-    return metrics
 
 
 def feature_metrics(result) -> dict[str, Any]:
@@ -212,24 +321,30 @@ def feature_metrics(result) -> dict[str, Any]:
     ``captured`` / ``capture_time_s``: whether and when the criterion had first held for
     ``capture_hold_s`` (the end of that hold, capture_step·dt). ``saturated_fraction``:
     step points k = 0 … n_steps at which any hunter's input was at a limit, divided by
-    n_steps + 1. ``path_length_m``: distance sailed by all hunters together.
+    n_steps + 1. ``path_length_m``: distance sailed by all hunters together. (The tail of
+    :func:`run_metrics`.)
     """
-    sc = result.scenario
+    return {k: v for k, v in run_metrics(result).items() if k not in METRIC_KEYS}
+
+
+def _feature_metrics(sc, stats: dict[str, float], status: dict[str, float]) -> dict[str, Any]:
+    """:func:`feature_metrics` from the scenario and its named stats and status rows."""
     features = sc.features
     extra: dict[str, Any] = {}
     if "evasive" in features:
-        captured = result.capture_step >= 0
+        capture_step = int(status["capture_step"])
+        captured = capture_step >= 0
         extra["captured"] = captured
-        extra["capture_time_s"] = result.capture_step * sc.dt if captured else None
+        extra["capture_time_s"] = capture_step * sc.dt if captured else None
         extra["capture_hold_s"] = sc.settling.hold
     if "limits" in features:
-        extra["saturated_fraction"] = result.saturated_steps / (sc.n_steps + 1)
+        extra["saturated_fraction"] = int(stats["saturated_steps"]) / (sc.n_steps + 1)
         extra["tau1_limit_N"] = sc.limits.tau1
         extra["tau3_limit_Nm"] = sc.limits.tau3
     if sc.ring_rate != 0.0:
         extra["ring_rate_rad_per_s"] = sc.ring_rate
     if "ring" in features or "safety" in features or sc.ring_rate != 0.0:
-        extra["path_length_m"] = result.path_length
+        extra["path_length_m"] = stats["path_length"]
     if "safety" in features:
         extra["safety_radius_m"] = sc.safety.radius
     if "sensing" in features:

@@ -14,6 +14,10 @@ import numpy as np
 
 from .errors import ConfigError, check_finite, check_integer, check_positive
 
+#: The annulus [m] of a sweep's default initial poses and of ``usvhunt bench``'s batch
+#: (:func:`random_starts` around the invader's start).
+START_R_MIN, START_R_MAX = 1.0, 10.0
+
 
 def even_slots(n: int, phase: float = 0.0) -> np.ndarray:
     """α_id = phase + 2πi/N for i = 0 … N−1, shape (N,) [rad]."""
@@ -63,12 +67,23 @@ def random_starts(
     center: tuple[float, float] = (0.0, 0.0),
     r_min: float = 4.0,
     r_max: float = 15.0,
+    batch: int | None = None,
 ) -> np.ndarray:
-    """Random hunter starts in an annulus around ``center``: (N, 3) of x, y [m], ψ [rad].
+    """Random hunter starts in an annulus around ``center``: x, y [m], ψ [rad] of N hunters.
 
-    Radius uniform in [r_min, r_max], polar angle and heading uniform on the circle.
+    The one start-pose sampler of the package (the ring-12 built-ins, a sweep's default
+    initial poses, ``usvhunt bench``'s batch). Each hunter's distance from ``center`` is
+    ρ ~ U(r_min, r_max) [m] (uniform in distance, not over the annulus' area), its polar
+    angle θ ~ U(−π, π) and its heading ψ ~ U(−π, π) [rad], all independent; it starts at
+    ``center`` + ρ (cos θ, sin θ). The draws are three calls on ``rng`` in that order (ρ,
+    then θ, then ψ), each of N values, or of (B, N) values for ``batch`` = B, so a seed
+    reproduces the starts and B = 1 gives the starts of ``batch=None``.
+
+    Returns shape (N, 3), or (B, N, 3) for ``batch`` = B; ``r_min`` > 0 and ``r_max`` ≥
+    ``r_min`` [m].
     """
     n = check_integer("n", n, 1)
+    shape: tuple[int, ...] = (n,) if batch is None else (check_integer("batch", batch, 1), n)
     r_min = check_positive("r_min", r_min)
     r_max = check_finite("r_max", r_max)
     if len(center) != 2:
@@ -76,7 +91,7 @@ def random_starts(
     cx, cy = (check_finite(f"center[{i}]", c) for i, c in enumerate(center))
     if r_max < r_min:
         raise ConfigError(f"r_max ({r_max!r}) must be >= r_min ({r_min!r})")
-    radius = rng.uniform(r_min, r_max, n)
-    theta = rng.uniform(-math.pi, math.pi, n)
-    psi = rng.uniform(-math.pi, math.pi, n)
+    radius = rng.uniform(r_min, r_max, shape)
+    theta = rng.uniform(-math.pi, math.pi, shape)
+    psi = rng.uniform(-math.pi, math.pi, shape)
     return np.stack([cx + radius * np.cos(theta), cy + radius * np.sin(theta), psi], axis=-1)

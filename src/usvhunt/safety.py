@@ -23,6 +23,7 @@ from pydantic import ConfigDict
 from ._jit import part
 from .errors import MAX_COORDINATE, ConfigError, check_nonnegative, check_positive, set_checked
 from .layout import SAFETY
+from .parts import Option
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -63,28 +64,29 @@ class Safety:
         return [radius, self.gamma]
 
 
-@part
-def no_safety(i, hs, vg, vdx, vdy, env):
+@part(inline=True)
+def no_safety(i, others, ground, vdx, vdy, env):
     """No filter: the desired velocity passes unchanged."""
     return vdx, vdy
 
 
 @part
-def barrier_filter(i, hs, vg, vdx, vdy, env):
+def barrier_filter(i, others, ground, vdx, vdy, env):
     """Project hunter i's desired ground velocity (vdx, vdy) onto the CBF half-planes.
 
-    ``hs`` (N, 8) all hunters' states; ``vg`` (N, 2) their current ground velocities;
+    ``others`` (8, N) all hunters' states; ``ground`` (4, N) their ground velocities (rows
+    0, 1);
     ``env`` the environment row (fields ``safety_radius``, ``safety_gamma``).
     """
     radius, gamma = env[SAFETY], env[SAFETY + 1]
-    xi, yi = hs[i, 0], hs[i, 1]
-    for j in range(hs.shape[0]):
+    xi, yi = others[0, i], others[1, i]
+    for j in range(others.shape[1]):
         if j == i:
             continue
-        ax = 2.0 * (xi - hs[j, 0])
-        ay = 2.0 * (yi - hs[j, 1])
+        ax = 2.0 * (xi - others[0, j])
+        ay = 2.0 * (yi - others[1, j])
         h = 0.25 * (ax * ax + ay * ay) - radius * radius
-        bound = ax * vg[j, 0] + ay * vg[j, 1] - gamma * h
+        bound = ax * ground[0, j] + ay * ground[1, j] - gamma * h
         lhs = ax * vdx + ay * vdy
         if lhs < bound:
             norm2 = ax * ax + ay * ay
@@ -93,3 +95,11 @@ def barrier_filter(i, hs, vg, vdx, vdy, env):
                 vdx += step * ax
                 vdy += step * ay
     return vdx, vdy
+
+
+#: The safety options: off, or the barrier filter (it reads every other hunter, which the
+#: lane kernel does not vectorise: batches run on the per-scenario kernel by default).
+PARTS = {
+    "none": Option("safety", "none", (no_safety,)),
+    "barrier": Option("safety", "barrier", (barrier_filter,), lanes=False, feature="safety"),
+}

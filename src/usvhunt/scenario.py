@@ -55,7 +55,8 @@ from .invader import (
     Invader,
     SinusoidalVelocity,
 )
-from .layout import ENV, SENSE
+from .layout import ENV, SENSE, SLOT
+from .parts import Choice
 from .ring import assign_slots, even_slots, random_starts, slot_positions
 from .safety import Safety
 from .vessel import VesselParams
@@ -66,6 +67,9 @@ from .vessel import VesselParams
 MAX_STEPS = 100_000_000
 #: Measured engine throughput used for that estimate [vehicle-steps/s] (B = 1, one thread).
 ENGINE_THROUGHPUT = 2.5e6
+#: Up to this many hunters the safety radius check forms every pair (numpy); beyond it a
+#: KD-tree finds the close ones.
+PAIRWISE_MAX = 2000
 #: Largest scenario file read [bytes]; a twelve-hunter file is ~3 kB.
 MAX_FILE_BYTES = 16 * 2**20
 
@@ -162,7 +166,8 @@ _PART_TYPES: dict[str, type | tuple[type, ...]] = {
     "invader": Invader,
     "gains": Gains,
     "autopilot": AutopilotOptions,
-    "vessel": VesselParams,
+    "law": Choice,
+    "vessel": (VesselParams, Choice),
     "disturbance": Disturbance,
     "settling": Settling,
     "current": Current,
@@ -184,7 +189,10 @@ class Scenario:
     replaces vessel and autopilot by ideal velocity tracking. ``slot_assignment``
     ``"optimal"`` matches hunters to slots by least total travel. ``current``, ``limits``,
     ``safety`` and ``sensing`` are off by default; with a safety radius, no two hunters may
-    start closer than it.
+    start closer than it. ``law`` is the hunting law, a :class:`~usvhunt.parts.Choice` of
+    kind ``"law"`` (the paper's by default, its k from ``gains``); ``vessel`` the paper's
+    hull (:class:`VesselParams`) or a ``Choice`` of kind ``"vessel"``; a user's invader
+    motion is a ``Choice`` of kind ``"invader"`` as ``invader.velocity``.
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid", arbitrary_types_allowed=True)
@@ -198,6 +206,7 @@ class Scenario:
     invader: Invader = field(default_factory=Invader)
     gains: GainsField = "paper"
     autopilot: AutopilotOptions = field(default_factory=AutopilotOptions)
+    law: Choice = field(default_factory=lambda: Choice("law", "paper"))
     vessel: VesselParams = field(default_factory=VesselParams)
     disturbance: Disturbance = field(default_factory=Disturbance)
     ring_phase: float = 0.0
@@ -253,6 +262,12 @@ class Scenario:
             set_checked(self, "gains", gains_preset(self.gains))
         for name, kind in _PART_TYPES.items():
             check_instance(name, getattr(self, name), kind)
+        for name in ("law", "vessel"):
+            value = getattr(self, name)
+            if isinstance(value, Choice) and value.kind != name:
+                raise ConfigError(
+                    f"{name}: a Choice of kind {name!r} is needed, got {value.kind!r}", field=name
+                )
         hunters = self.hunters
         if isinstance(hunters, Hunter) or not isinstance(hunters, tuple | list):
             raise ConfigError(
@@ -300,10 +315,15 @@ class Scenario:
         xy = np.array([[h.x, h.y] for h in self.hunters])
         if len(xy) < 2:
             return
-        # Imported here: scipy.spatial costs ~0.1 s at start-up, needed only with a filter.
-        from scipy.spatial import cKDTree
+        if len(xy) <= PAIRWISE_MAX:
+            # All pairs with numpy: scipy.spatial costs ~1 s to import, and the built-in
+            # `crossing` is checked when the package is imported.
+            i_all, j_all = np.triu_indices(len(xy), 1)
+            pairs = np.stack([i_all, j_all], axis=-1)
+        else:  # a KD-tree finds the close pairs without forming all N²/2
+            from scipy.spatial import cKDTree
 
-        pairs = cKDTree(xy).query_pairs(radius, output_type="ndarray")
+            pairs = cKDTree(xy).query_pairs(radius, output_type="ndarray")
         if pairs.size == 0:
             return
         dist = np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T)
@@ -364,6 +384,32 @@ class Scenario:
             ]  # fmt: skip
         return row
 
+    @property
+    def vessel_choice(self) -> Choice:
+        """The vessel part and its parameters (the paper's hull for a :class:`VesselParams`)."""
+        if isinstance(self.vessel, Choice):
+            return self.vessel
+        return Choice("vessel", "paper", self.vessel)
+
+    @property
+    def nominal_vessel(self) -> VesselParams:
+        """The diagonal model of the hull that the autopilot and an evasive invader use."""
+        choice = self.vessel_choice
+        nominal = choice.part.nominal(choice.params)
+        if not isinstance(nominal, VesselParams):
+            raise ConfigError(
+                f"vessel {choice.ref!r}: nominal() must return a VesselParams, got {nominal!r}"
+            )
+        return nominal
+
+    def slot_rows(self) -> np.ndarray:
+        """The kernels' slot rows (layout.SLOT) in assignment order, shape (N, 3)."""
+        rows = np.empty((self.n_hunters, len(SLOT)))
+        rows[:, 0] = [h.l_d for h in self.hunters]
+        rows[:, 1] = self.assigned_slots()
+        rows[:, 2] = self.ring_rate
+        return rows
+
     def kernel_config(self) -> KernelConfig:
         """Which compiled parts this scenario needs."""
         current = "none"
@@ -371,7 +417,9 @@ class Scenario:
             current = "compensated" if self.current.compensate else "drift"
         return KernelConfig(
             hunter_model=self.hunter_model,
-            invader_model=self.invader.model,
+            law=self.law.part,
+            vessel=self.vessel_choice.part,
+            invader=self.invader.motion,
             disturbance="multisine" if self.disturbance.active else "none",
             autopilot=self.autopilot,
             current=current,
@@ -392,18 +440,13 @@ class Scenario:
 
     @property
     def features(self) -> tuple[str, ...]:
-        """Names of the beyond-the-paper options this scenario switches on."""
-        out = []
-        if self.invader.model == "evasive":
-            out.append("evasive")
-        if self.sensing.kind != "truth":
-            out.append("sensing")
-        if self.limits.active:
-            out.append("limits")
-        if self.current.active:
-            out.append("current")
-        if self.safety.active:
-            out.append("safety")
+        """Names of the beyond-the-paper options this scenario switches on.
+
+        The parts' features (:attr:`KernelConfig.features`: ``evasive``, ``sensing``,
+        ``limits``, ``current``, ``safety``), then ``ring`` for more than three hunters or
+        assigned slots.
+        """
+        out = list(self.kernel_config().features)
         if self.slot_assignment != "index" or self.n_hunters > 3:
             out.append("ring")
         return tuple(out)
@@ -550,11 +593,18 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
                 "invader.velocity.kind: 'function' needs a Python callable and cannot be "
                 f"given in a file; choose one of {_FILE_VELOCITY_KINDS}"
             )
+        data, choices = _split_choices(data)
         try:
             text = json.dumps(_plain(data, ""), allow_nan=True)
         except RecursionError:
             raise ConfigError("arrays or tables nested too deeply") from None
-        return _ADAPTER.validate_json(text, strict=True)
+        scenario = _ADAPTER.validate_json(text, strict=True)
+        if not choices:
+            return scenario
+        changes = {k: v for k, v in choices.items() if k != "velocity"}
+        if "velocity" in choices:
+            changes["invader"] = replace(scenario.invader, velocity=choices["velocity"])
+        return replace(scenario, **changes)
     except pydantic.ValidationError as exc:
         lines = [_format_error(e) for e in exc.errors()]
         if len(lines) == 1:  # the usual case: one line, "file: field: problem (got value)"
@@ -563,6 +613,85 @@ def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario") -> Sce
         raise ConfigError(head + "\n  ".join(lines)) from None
     except ConfigError as exc:  # raised outside pydantic's validators
         raise ConfigError(f"{source}: {exc}") from None
+
+
+#: Tables that name a part with ``kind``: (path in the file, part kind, kinds that are
+#: ordinary dataclass tables validated with the scenario).
+_CHOICE_TABLES = (
+    (("law",), "law", ()),
+    (("vessel",), "vessel", ()),
+    (("invader", "velocity"), "invader", (*_FILE_VELOCITY_KINDS, "function")),
+)
+
+
+def _split_choices(data: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Choice]]:
+    """Take the part tables out of ``data`` and validate them.
+
+    They are ``[law]``, a ``[vessel]`` with a ``kind``, and a user's ``[invader.velocity]``;
+    each is validated with its part's parameter dataclass (strictly, like the rest);
+    returns the remaining data and the choices.
+    """
+    choices: dict[str, Choice] = {}
+    data = dict(data)
+    for path, kind, plain in _CHOICE_TABLES:
+        parent = data
+        for key in path[:-1]:
+            parent = parent.get(key) if isinstance(parent, dict) else None
+        table = parent.get(path[-1]) if isinstance(parent, dict) else None
+        if not isinstance(table, dict) or (path != ("law",) and "kind" not in table):
+            continue
+        if table.get("kind") in plain:
+            continue
+        where = ".".join(path)
+        choices[path[-1]] = _choice_from_table(kind, table, where)
+        # copy the parents on the way, so the caller's dict is left as it was
+        node = data
+        for key in path[:-1]:
+            node[key] = dict(node[key])
+            node = node[key]
+        del node[path[-1]]
+    return data, choices
+
+
+def _choice_from_table(kind: str, table: dict[str, Any], where: str) -> Choice:
+    # None is "not given" (TOML has no null; the sweep's base data keeps unset fields)
+    rest = {key: value for key, value in table.items() if value is not None}
+    ref = rest.pop("kind", "paper")
+    if not isinstance(ref, str):
+        raise ConfigError(f"{where}.kind must be a string, got {_short(ref)}")
+    from .parts import resolve
+
+    if kind == "invader" and ":" not in ref:
+        # the built-in motions are chosen by their velocity tables' kinds in a file
+        close = difflib.get_close_matches(ref, _FILE_VELOCITY_KINDS, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(
+            f"{where}.kind: unknown kind {ref!r}{hint}; choose one of "
+            f"{_FILE_VELOCITY_KINDS} or give your own motion as 'module:attr'"
+        )
+    try:
+        part = resolve(kind, ref)
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace(f"{kind}.kind", f"{where}.kind", 1)) from None
+    classes = part.params if isinstance(part.params, tuple) else (part.params,)
+    names = [f.name for f in fields(classes[0])]
+    for key in rest:  # a user's dataclass need not forbid extra keys: refuse them here
+        if key not in names:
+            close = difflib.get_close_matches(key, names, n=1, cutoff=0.6)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ConfigError(
+                f"{where}.{key}: unknown key (value {_short(rest[key])}){hint}; the "
+                f"{kind} {ref!r} takes {names}"
+            )
+    try:
+        text = json.dumps(_plain(rest, where), allow_nan=True)
+        params = TypeAdapter(classes[0]).validate_json(text, strict=True)
+    except pydantic.ValidationError as exc:
+        lines = [_format_error({**e, "loc": (*where.split("."), *e["loc"])}) for e in exc.errors()]
+        if len(lines) == 1:
+            raise ConfigError(lines[0]) from None
+        raise ConfigError(f"{where}: {len(lines)} problems\n  " + "\n  ".join(lines)) from None
+    return Choice(kind, part, params)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -606,6 +735,24 @@ def _drop_none(obj: Any) -> Any:
     return obj
 
 
+def scenario_data(obj: Any) -> Any:
+    """Nested plain data of a scenario (or any of its dataclasses), None values kept.
+
+    A part :class:`Choice` becomes the table a file gives it (``{"kind": ..., **params}``),
+    other dataclasses their fields, tuples lists. Every field is present, so a sweep path
+    finds each one (``limits.tau1``, ``hunters[0].alpha_d``).
+    """
+    if isinstance(obj, Choice):
+        return scenario_data(obj.as_dict())
+    if is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: scenario_data(getattr(obj, f.name)) for f in fields(obj)}
+    if isinstance(obj, dict):
+        return {k: scenario_data(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [scenario_data(v) for v in obj]
+    return obj
+
+
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     """The scenario as plain data (TOML-ready: no None values, gains by preset name).
 
@@ -615,7 +762,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         raise ConfigError(
             "invader.velocity: a FunctionVelocity (Python callable) cannot be written to TOML"
         )
-    data = _drop_none(asdict(scenario))
+    data = _drop_none(scenario_data(scenario))
     if scenario.gains_label != "custom":
         data["gains"] = scenario.gains_label
     return data
@@ -625,7 +772,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
 
 #: Optional parts left out of :func:`scenario_to_toml` when switched off and at their
 #: defaults (they then load back equal); each is named in the file's header comment.
-_OPTIONAL_PARTS = ("disturbance", "current", "limits", "safety", "sensing")
+_OPTIONAL_PARTS = ("law", "disturbance", "current", "limits", "safety", "sensing")
 #: Hunter fields left out when exactly +0.0: a start at rest.
 _REST_FIELDS = ("u", "v", "r")
 #: Fields in radians, by (table, key): written with a trailing comment in degrees.
@@ -687,6 +834,8 @@ def field_unit(table: str, key: str) -> str | None:
 
 def _is_off(scenario: Scenario, name: str) -> bool:
     part = getattr(scenario, name)
+    if isinstance(part, Choice):  # the paper's law at its defaults
+        return part == Choice(part.kind, "paper")
     return part == type(part)()
 
 

@@ -51,14 +51,21 @@ from .layout import (
     INVADER_RECORD,
     INVADER_SIGNALS,
     LIMITS,
+    NOMINAL,
     SENSE,
     SIGNALS,
+    SLOT,
     STATE,
     STATS,
     STATUS,
     TOL,
+    KernelArrays,
+    Rates,
+    Records,
+    Span,
 )
 from .output import atomic_path
+from .parts import pack_row
 from .scenario import Scenario, scenario_to_toml
 
 _UNITS = {
@@ -77,31 +84,9 @@ _LONG_NAMES = {
 }  # fmt: skip
 
 
-@dataclass(frozen=True)
-class BatchArrays:
-    """Inputs of the compiled kernel for B scenarios (shapes in :mod:`usvhunt.engine`)."""
-
-    hunters: np.ndarray
-    invader: np.ndarray
-    vessel: np.ndarray
-    slots: np.ndarray
-    law: np.ndarray
-    gains: np.ndarray
-    invader_par: np.ndarray
-    disturbance: np.ndarray
-    inputs: np.ndarray
-    env: np.ndarray
-    estimate: np.ndarray
-    noise: np.ndarray
-
-    @property
-    def batch(self) -> int:
-        """Number of scenarios B."""
-        return self.hunters.shape[0]
-
-    def copy(self) -> BatchArrays:
-        """A deep copy (the kernel integrates ``hunters`` and ``invader`` in place)."""
-        return BatchArrays(**{k: v.copy() for k, v in self.__dict__.items()})
+#: The kernel inputs of B scenarios: the typed bundle the kernels take
+#: (:class:`usvhunt.layout.KernelArrays`; shapes there).
+BatchArrays = KernelArrays
 
 
 def scenario_arrays(
@@ -121,13 +106,14 @@ def scenario_arrays(
         if scenario.disturbance.active
         else np.zeros((n, 4, 0, 3))
     )
-    slots = np.stack([[h.l_d for h in scenario.hunters], scenario.assigned_slots()], axis=-1)
+    hull, law = scenario.vessel_choice, scenario.law
     return BatchArrays(
         hunters=np.stack([h.initial_state() for h in scenario.hunters])[None],
         invader=scenario.invader.initial_state()[None],
-        vessel=scenario.vessel.as_array()[None],
-        slots=slots[None],
-        law=np.array([[scenario.gains.k, scenario.ring_rate]]),
+        vessel=pack_row(hull.part, hull.params)[None],
+        nominal=scenario.nominal_vessel.as_array()[None],
+        slots=scenario.slot_rows()[None],
+        law=pack_row(law.part, law.params, scenario.gains)[None],
         gains=scenario.gains.as_array()[None],
         invader_par=scenario.invader.params(scenario.dt, scenario.n_steps)[None],
         disturbance=dist[None],
@@ -147,7 +133,7 @@ def stack_arrays(parts: Sequence[BatchArrays]) -> BatchArrays:
     if not parts:
         raise ConfigError("batch: no scenarios to run")
     out = {}
-    for name in BatchArrays.__dataclass_fields__:
+    for name in BatchArrays._fields:
         arrays = [getattr(p, name) for p in parts]
         shape = np.max([a.shape[1:] for a in arrays], axis=0)
         padded = []
@@ -337,8 +323,9 @@ _SHAPE, _DTYPE = operator.attrgetter("shape"), operator.attrgetter("dtype")
 #: The shape of every :class:`BatchArrays` field: ints are fixed sizes, letters sizes
 #: shared across fields (B scenarios, N hunters) or free (P, M, K).
 _SHAPES = {
-    "hunters": ("B", "N", len(STATE)), "invader": ("B", len(STATE)), "vessel": ("B", 6),
-    "slots": ("B", "N", 2), "law": ("B", 2), "gains": ("B", len(GAINS)),
+    "hunters": ("B", "N", len(STATE)), "invader": ("B", len(STATE)), "vessel": ("B", "V"),
+    "nominal": ("B", len(NOMINAL)), "slots": ("B", "N", len(SLOT)), "law": ("B", "L"),
+    "gains": ("B", len(GAINS)),
     "invader_par": ("B", "P"), "disturbance": ("B", "N", 4, "M", 3),
     "inputs": ("B", "N", engine.N_INPUTS), "env": ("B", len(ENV)),
     "estimate": ("B", len(ESTIMATE)), "noise": ("B", "K", 2),
@@ -346,8 +333,8 @@ _SHAPES = {
 #: Fields that must hold finite numbers (``env`` but for its actuator limits, +inf when
 #: off; ``invader_par`` too, but for its heading column, which is NaN when the heading
 #: follows the course; ``estimate`` is NaN before the first fix).
-_FINITE = ("hunters", "invader", "vessel", "slots", "law", "gains", "disturbance", "inputs",
-           "env", "noise")  # fmt: skip
+_FINITE = ("hunters", "invader", "vessel", "nominal", "slots", "law", "gains", "disturbance",
+           "inputs", "env", "noise")  # fmt: skip
 
 
 def _first_bad(name: str, a: np.ndarray, bad: np.ndarray) -> ConfigError:
@@ -395,11 +382,14 @@ def check_arrays(config: KernelConfig, arrays: Any, *, values: bool = True) -> t
         raise ConfigError(f"arrays must hold at least one scenario and one hunter, got {b}, {n}")
     model = config.invader_model
     p = arrays.invader_par
-    if p.shape[1] < engine.MIN_INVADER_PARAMS[model]:
-        raise ConfigError(
-            f"invader_par must have at least {engine.MIN_INVADER_PARAMS[model]} columns for "
-            f"the {model!r} invader, got {p.shape[1]}"
-        )
+    for name, part in (("invader_par", config.invader), ("law", config.law),
+                       ("vessel", config.vessel)):  # fmt: skip
+        width = getattr(arrays, name).shape[1]
+        if width < part.min_params:
+            raise ConfigError(
+                f"{name} must have at least {part.min_params} columns for the "
+                f"{part.KIND} {part.key!r}, got {width}"
+            )
     if config.disturbance == "multisine" and arrays.disturbance.shape[3] < 1:
         raise ConfigError("disturbance must have at least one component (M >= 1)")
     if not values:
@@ -467,22 +457,27 @@ PIECE_START_WORK = 100_000
 
 
 #: The smallest batch for which :meth:`BatchStepper.advance` picks the lane kernel by
-#: itself: below it, the per-scenario kernel is faster (``docs/performance.md``).
-LANES_MIN = 16
+#: itself: one full block. A partial block is shorter than the trip count LLVM's vectorised
+#: loop needs and runs scalar, no faster than the per-scenario kernel (measured at B = 64:
+#: 1.02e6 against 1.07e6 vehicle-steps/s; ``docs/performance.md``).
+LANES_MIN = engine.LANES
 
 
 def use_lanes(kernel: Kernel, batch: int, lanes: bool | None) -> bool:
-    """Whether a batch of ``batch`` scenarios runs on the lane kernel of ``kernel``.
+    """Whether a batch of ``batch`` scenarios runs on the lane kernels of ``kernel``.
 
-    ``lanes`` True or False asks for one kernel; None picks the lane kernel where the
-    configuration has one and ``batch`` ≥ :data:`LANES_MIN`.
+    The lane kernels integrate blocks of :data:`~usvhunt.engine.LANES` scenarios
+    vectorised across lanes.
+
+    ``lanes`` True or False asks for blocks of LANES or of one scenario (any configuration;
+    the results are the same to the bit); None picks blocks where the configuration's
+    parts vectorise (:attr:`~usvhunt.engine.KernelConfig.lanes`) and ``batch`` ≥
+    :data:`LANES_MIN`.
     """
     if lanes is not None:
         check_bool("lanes", lanes)
-    has_lanes = kernel.run_lanes_serial is not None
-    if lanes and not has_lanes:
-        raise ConfigError(f"lanes: configuration {kernel.config.key!r} has no lane kernel")
-    return has_lanes and batch >= LANES_MIN if lanes is None else bool(lanes)
+        return bool(lanes)
+    return kernel.config.lanes and batch >= LANES_MIN
 
 
 class BatchStepper:
@@ -540,11 +535,7 @@ class BatchStepper:
         repeat the checks that give the friendlier messages.)
         """
         w = self.work
-        arrays = (
-            w.hunters, w.invader, w.vessel, w.slots, w.law, w.gains, w.invader_par,
-            w.disturbance, w.inputs, w.env, w.estimate, w.noise, self.stats, self.status,
-            self.tol,
-        )  # fmt: skip
+        arrays = (*w, self.stats, self.status, self.tol)
         try:
             return (id(w), *map(id, arrays), *map(_SHAPE, arrays), *map(_DTYPE, arrays))
         except AttributeError:
@@ -618,22 +609,17 @@ class BatchStepper:
         _check_reach(self.kernel.config, w, self.dt, self.step + n_steps)
         _run_size(b, n, n_steps, every, 1, 0)
         k = self.kernel
-        lanes = use_lanes(k, b, lanes)
-        if parallel:
-            run = k.run_lanes_parallel if lanes else k.run_parallel
+        if use_lanes(k, b, lanes):
+            run = k.run_lanes_parallel if parallel else k.run_lanes_serial
         else:
-            run = k.run_lanes_serial if lanes else k.run_serial
+            run = k.run_parallel if parallel else k.run_serial
         start = self.step
         time = (start + record_steps(n_steps, every)) * self.dt
         r = time.size
         rec_h = np.full((r, b, n, len(STATE)), np.nan)
         rec_p = np.full((r, b, len(INVADER_RECORD)), np.nan)
         rec_s = np.full((r, b, n, len(SIGNALS)), np.nan)
-        head = (
-            w.hunters, w.invader, w.vessel, w.slots, w.law, w.gains, w.invader_par,
-            w.disturbance, w.inputs, w.env, w.estimate, w.noise,
-        )  # fmt: skip
-        tail = (rec_h, rec_p, rec_s, self.stats, self.status)
+        records = Records(rec_h, rec_p, rec_s)
         fixed = piece_steps is not None
         piece = int(piece_steps) if fixed else max(1, PIECE_START_WORK // (b * n))
         previous = numba.get_num_threads() if parallel else 0
@@ -645,10 +631,8 @@ class BatchStepper:
                 m = min(piece, n_steps - done)
                 observe_first = 0 if self._observed else 1
                 t0 = perf_counter()
-                run(
-                    *head, self.step, m, self.dt, start, every, start + n_steps,
-                    observe_first, self.tol, *tail,
-                )  # fmt: skip
+                span = Span(self.step, m, self.dt, start, every, start + n_steps, observe_first)
+                run(w, span, self.tol, records, self.stats, self.status)
                 elapsed = perf_counter() - t0
                 self.step += m
                 self._observed = True
@@ -659,6 +643,12 @@ class BatchStepper:
                     piece = int(max(1, min(4 * m, m * PIECE_SECONDS / max(elapsed, 1e-6))))
         except ConfigError:
             raise  # refused by the kernel's own checks before it integrated anything
+        except IndexError as exc:  # only a user's part is compiled with bounds checks
+            self._broken = True
+            raise ConfigError(
+                f"a user part indexed beyond an array ({_user_parts(self.kernel.config)}): "
+                f"{exc}; check its parameter row (pack) against what it reads"
+            ) from None
         except BaseException:
             self._broken = True
             raise
@@ -708,8 +698,22 @@ def run_batch(
     )  # fmt: skip
 
 
-def failure_reason(status_row: np.ndarray, dt: float) -> str | None:
-    """A sentence saying when and which vehicle failed, or None for a clean run."""
+def _user_parts(config: KernelConfig) -> str:
+    """``"law my_laws:spacing, vessel my_hulls:barge"``: the user parts of ``config``."""
+    from .parts import reference
+
+    users = [p for p in (config.law, config.vessel, config.invader) if not p.builtin]
+    return ", ".join(f"{p.KIND} {reference(p)}" for p in users)
+
+
+def failure_reason(
+    status_row: np.ndarray, dt: float, config: KernelConfig | None = None
+) -> str | None:
+    """A sentence saying when and which vehicle failed, or None for a clean run.
+
+    With ``config``, a composition with user parts names them (the likeliest cause of a
+    non-finite state is a part that returned NaN).
+    """
     code, step, vehicle = int(status_row[0]), int(status_row[1]), int(status_row[2])
     if code == engine.OK:
         return None
@@ -717,7 +721,9 @@ def failure_reason(status_row: np.ndarray, dt: float) -> str | None:
     t = step * dt
     if code == engine.ON_INVADER:
         return f"{who} reached the invader's position at t = {t:.2f} s (bearing undefined)"
-    return f"{who} diverged (non-finite or runaway state) at t = {t:.2f} s"
+    users = _user_parts(config) if config is not None else ""
+    blame = f"; the run uses user parts ({users}): check what they return" if users else ""
+    return f"{who} diverged (non-finite or runaway state) at t = {t:.2f} s{blame}"
 
 
 @dataclass(frozen=True)
@@ -840,20 +846,19 @@ def scenario_rhs(scenario: Scenario):
     kern = build_kernel(scenario.kernel_config())
     a = scenario_arrays(scenario)
     n = scenario.n_hunters
-    args = (
-        a.vessel[0], a.slots[0], a.law[0], a.gains[0], a.invader_par[0], a.disturbance[0],
-        a.inputs[0], a.env[0], a.estimate[0],
+    y0 = np.concatenate([a.hunters[0].ravel(), a.invader[0]])
+    out = Rates(
+        np.empty((n, len(STATE))), np.empty(len(STATE)), np.empty((n, len(SIGNALS))),
+        np.empty(len(INVADER_SIGNALS)), np.empty((n, 4)),
     )  # fmt: skip
-    scratch = (np.empty((n, len(SIGNALS))), np.empty(len(INVADER_SIGNALS)), np.empty((n, 4)))
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        hs = np.ascontiguousarray(y[: 8 * n].reshape(n, 8))
-        p = np.ascontiguousarray(y[8 * n :])
-        dh, dp = np.empty_like(hs), np.empty_like(p)
-        kern.deriv(float(t), hs, p, *args, dh, dp, *scratch)
-        return np.concatenate([dh.ravel(), dp])
+        a.hunters[0] = y[: 8 * n].reshape(n, 8)
+        a.invader[0] = y[8 * n :]
+        kern.deriv(float(t), a, 0, out)
+        return np.concatenate([out.hunters.ravel(), out.invader])
 
-    return rhs, np.concatenate([a.hunters[0].ravel(), a.invader[0]])
+    return rhs, y0
 
 
 def _scenario_text(scenario: Scenario) -> str:
@@ -896,7 +901,7 @@ def simulate(
         tol=(scenario.settling.distance, scenario.settling.bearing, scenario.settling.hold),
         piece_steps=piece_steps,
     )
-    reason = failure_reason(out.status[0], scenario.dt)
+    reason = failure_reason(out.status[0], scenario.dt, scenario.kernel_config())
     if reason is not None:
         code, step, vehicle = (int(v) for v in out.status[0, :3])
         raise SimulationDiverged(

@@ -21,6 +21,7 @@ from pydantic import ConfigDict
 
 from ._jit import part
 from .errors import check_positive, set_checked
+from .parts import VesselModel, register
 from .trig import sincos
 
 
@@ -78,3 +79,14 @@ def kinetics(
 def kinetic_energy(u, v, r, params: VesselParams = VesselParams()):
     """½(m11 u² + m22 v² + m33 r²) in J, elementwise over arrays."""
     return 0.5 * (params.m11 * u**2 + params.m22 * v**2 + params.m33 * r**2)
+
+
+#: The paper's vessel, eqs. (1)–(2): diagonal inertia and linear damping. Its own
+#: diagonal model is its nominal one.
+PAPER_VESSEL = register(
+    VesselModel(
+        "paper", params=VesselParams, kinetics=kinetics, nominal=lambda params: params,
+        pack=lambda params: params.as_array(), min_params=6, builtin=True,
+        description="diagonal M and linear D of the paper's section 4 (1:70 model ship)",
+    )
+)  # fmt: skip

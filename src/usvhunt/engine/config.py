@@ -1,0 +1,154 @@
+"""What a kernel is built from: :class:`KernelConfig`, the parts it names, and :class:`Kernel`.
+
+A configuration is a set of parts (:mod:`usvhunt.parts`): the hunting law, the vessel, the
+invader's motion, and the options (autopilot, disturbance, current, limits, safety,
+sensing), each defined in its own module. Everything that depends on the composition — the
+kernel's cache key, whether a lane kernel exists, the features a scenario reports — is
+derived here from the parts, and nowhere else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal, NamedTuple, get_args
+
+from .. import actuators, current, disturbance, estimation, safety
+from ..autopilot import AutopilotOptions
+from ..errors import ConfigError, check_choice, check_instance
+from ..parts import HuntingLaw, InvaderMotion, Option, VesselModel, check_compiles, resolve
+
+HunterModel = Literal["dynamic", "kinematic"]
+Control = Literal["law", "forces", "references"]
+
+#: The option parts, by kind and name, from the modules that define them.
+OPTIONS: dict[str, dict[str, Option]] = {
+    "disturbance": disturbance.PARTS,
+    "sensing": estimation.PARTS,
+    "limits": actuators.PARTS,
+    "current": current.PARTS,
+    "safety": safety.PARTS,
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class KernelConfig:
+    """Build-time composition of the closed loop.
+
+    ``hunter_model``: ``"dynamic"`` (eqs. (1)–(3) with an autopilot) or ``"kinematic"``
+    (ideal velocity tracking: ṗ_i = V_id, the setting of Theorem 1).
+    ``control``: ``"law"`` (the hunting law drives the autopilot), or an external controller
+    through the ``inputs`` array: ``"forces"`` (inputs are τ1 [N], τ3 [N·m]) or
+    ``"references"`` (inputs are the surge [m/s] and heading [rad] references of the PID).
+    The hunting errors are computed and recorded in every case.
+    ``law``, ``vessel``, ``invader``: parts (:mod:`usvhunt.parts`) or their names
+    (built-in short names such as ``"paper"``, ``"harmonic"``, ``"evasive"``, or
+    ``"module:attr"``). The options name the parts of :data:`OPTIONS`:
+    ``disturbance`` ``"none"``/``"multisine"``; ``current`` ``"none"``, ``"drift"`` (every
+    vessel drifts; the law ignores it) or ``"compensated"`` (the law subtracts it);
+    ``limits`` ``"none"``/``"saturate"``; ``safety`` ``"none"``/``"barrier"``; ``sensing``
+    ``"truth"``/``"kalman"``.
+    """
+
+    hunter_model: HunterModel = "dynamic"
+    control: Control = "law"
+    law: Any = "paper"
+    vessel: Any = "paper"
+    invader: Any = "harmonic"
+    disturbance: str = "none"
+    autopilot: AutopilotOptions = field(default_factory=AutopilotOptions)
+    current: str = "none"
+    limits: str = "none"
+    safety: str = "none"
+    sensing: str = "truth"
+
+    def __post_init__(self) -> None:
+        check_choice("hunter_model", self.hunter_model, get_args(HunterModel))
+        check_choice("control", self.control, get_args(Control))
+        check_instance("autopilot", self.autopilot, AutopilotOptions)
+        for kind, choices in OPTIONS.items():
+            check_choice(kind, getattr(self, kind), tuple(choices))
+        for kind in ("law", "vessel", "invader"):
+            part = resolve(kind, getattr(self, kind))
+            check_compiles(part)  # a user part: compiled once here, errors named
+            object.__setattr__(self, kind, part)
+        if self.hunter_model == "kinematic" and self.control != "law":
+            raise ConfigError(f"control={self.control!r} needs hunter_model='dynamic'")
+
+    def option(self, kind: str) -> Option:
+        """The option part of ``kind`` this configuration names."""
+        return OPTIONS[kind][getattr(self, kind)]
+
+    @property
+    def parts(self) -> tuple[HuntingLaw | VesselModel | InvaderMotion | Option, ...]:
+        """Every part of the composition: law, vessel, invader, then the options."""
+        return (self.law, self.vessel, self.invader, *(self.option(k) for k in OPTIONS))
+
+    @property
+    def invader_model(self) -> str:
+        """The invader part's name (its reference for a user part)."""
+        return self.invader.key
+
+    @property
+    def builtin(self) -> bool:
+        """Whether every part is built in (kernels of user parts are not cached on disk)."""
+        return all(getattr(p, "builtin", True) for p in self.parts)
+
+    @property
+    def features(self) -> tuple[str, ...]:
+        """The named features the parts switch on (``evasive``, ``limits``, ...), in order."""
+        return tuple(f for p in self.parts if (f := getattr(p, "feature", None)))
+
+    @property
+    def lanes(self) -> bool:
+        """Whether the lane kernel pays off: every part vectorises across lanes.
+
+        Where it does not, batches run on the per-scenario kernel by default (the lane
+        kernel still runs them, to the same bits).
+
+        Kinematic hunters and external controls are not vectorised.
+        """
+        return (
+            self.hunter_model == "dynamic"
+            and self.control == "law"
+            and all(p.lanes for p in self.parts)
+        )
+
+    @property
+    def key(self) -> str:
+        """A string naming every part and option, used to key the on-disk cache."""
+        a = self.autopilot
+        return "-".join(
+            (
+                self.hunter_model, self.control, self.law.key, self.vessel.key,
+                self.invader.key, self.disturbance, a.kind, a.surge_reference, a.derivative,
+                self.current, self.limits, self.safety, self.sensing,
+            )
+        )  # fmt: skip
+
+
+class Kernel(NamedTuple):
+    """The compiled functions of one :class:`KernelConfig`.
+
+    ``run_serial(arrays, span, tol, records, stats, status)`` and ``run_parallel`` (the
+    same with ``prange``) integrate a batch one scenario at a time, ``run_lanes_serial``
+    and ``run_lanes_parallel`` in blocks of :data:`~usvhunt.engine.LANES` scenarios
+    vectorised across lanes (the same bits): ``arrays`` a
+    :class:`~usvhunt.layout.KernelArrays`, ``span`` a :class:`~usvhunt.layout.Span`,
+    ``tol`` the (3,) :data:`~usvhunt.layout.TOL` row, ``records`` a
+    :class:`~usvhunt.layout.Records`, ``stats`` (B, 5) and ``status`` (B, 6, int64)
+    accumulators. ``deriv(t, arrays, b, rates)`` is the right-hand side of scenario b at its
+    current state, into a :class:`~usvhunt.layout.Rates` (for solve_ivp and tests); it
+    returns whether an input is saturated.
+    """
+
+    config: KernelConfig
+    deriv: Any
+    run_serial: Any
+    run_parallel: Any
+    run_lanes_serial: Any
+    run_lanes_parallel: Any
+
+
+def lanes_supported(config: KernelConfig) -> bool:
+    """Whether ``config`` vectorises across lanes (:attr:`KernelConfig.lanes`)."""
+    return config.lanes

@@ -1,0 +1,522 @@
+"""Parts: the kinds of thing a closed loop is composed of, and how a user brings their own.
+
+A *part* is one piece of the closed loop with one documented compiled signature per kind.
+The engine (:mod:`usvhunt.engine`) composes the kernels from the parts a scenario names and
+knows nothing about any particular law, hull or target: the paper's are parts like any
+other, registered under short names, and a user's part, written in their own module, is
+used the same way.
+
+Three kinds can come from a user (each a frozen dataclass below, holding plain Python
+functions that numba compiles, and a parameter dataclass):
+
+- :class:`HuntingLaw` — the guidance law: from the hunter's state and what it believes of
+  the invader, the desired earth-frame velocity V_id and its rate (the paper's eq. (17):
+  :data:`usvhunt.hunting_law.PAPER_LAW`);
+- :class:`VesselModel` — the hull: body accelerations from body velocities and inputs
+  (eq. (2): :data:`usvhunt.vessel.PAPER_VESSEL`);
+- :class:`InvaderMotion` — the invader's motion (eq. (3) and §4, and an evasive vessel:
+  :mod:`usvhunt.invader`).
+
+The options a scenario switches on (disturbance, current, actuator limits, safety filter,
+sensing, autopilot) are :class:`Option` parts of the same form, defined in their modules.
+What a scenario's composition implies — its kernel key, whether it has a lane kernel, its
+named features and the metrics those add — is derived from its parts
+(:func:`usvhunt.engine.KernelConfig.parts`), in no other place.
+
+Naming a part: built-ins by their short names (``"paper"``, ``"evasive"``); any other part
+as ``"module:attribute"``, imported with :func:`resolve` (the module must be importable:
+on ``PYTHONPATH``, or in the current directory).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import importlib
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import _jit
+from .errors import ConfigError
+
+#: Where the user functions of a part come from in error messages.
+_USER = "user part"
+
+
+def _describe(fn: Callable) -> str:
+    return f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', repr(fn))}"
+
+
+def _python_function(fn: Any, what: str) -> Callable:
+    """The plain Python function behind ``fn`` (a numba dispatcher's ``py_func`` too)."""
+    fn = getattr(fn, "py_func", fn)
+    if not callable(fn) or not hasattr(fn, "__code__"):
+        raise ConfigError(f"{what} must be a Python function, got {fn!r}")
+    return fn
+
+
+def default_pack(params: Any) -> np.ndarray:
+    """A parameter dataclass as a float row: its fields in order (numbers only)."""
+    if not dataclasses.is_dataclass(params):
+        raise ConfigError(f"parameters must be a dataclass instance, got {params!r}")
+    row = []
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(
+                f"{type(params).__name__}.{f.name}: the default packing takes numbers only, "
+                f"got {value!r}; give the part a pack function"
+            )
+        row.append(float(value))
+    return np.array(row, dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class _Part:
+    """What every part has: a name, its parameter dataclass, and whether it is built in."""
+
+    name: str
+    params: type | tuple[type, ...]
+    builtin: bool = field(default=False, kw_only=True)
+    #: True where the lane kernel (hunters vectorised across scenarios) vectorises it.
+    lanes: bool = field(default=True, kw_only=True)
+    #: The shortest parameter row its compiled functions read (the kernels check it).
+    min_params: int = field(default=0, kw_only=True)
+    description: str = field(default="", kw_only=True)
+
+    KIND = "part"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ConfigError(
+                f"{self.KIND} part: name must be a non-empty string, got {self.name!r}"
+            )
+        classes = self.params if isinstance(self.params, tuple) else (self.params,)
+        dataclass_types = [isinstance(c, type) and dataclasses.is_dataclass(c) for c in classes]
+        if not classes or not all(dataclass_types):
+            raise ConfigError(
+                f"{self.KIND} part {self.name!r}: params must be a dataclass type, got "
+                f"{self.params!r}"
+            )
+
+    @property
+    def key(self) -> str:
+        """Names the part in kernel keys: the short name of a built-in, else its reference."""
+        return self.name if self.builtin else "user-" + reference(self)
+
+    def compiled(self, fn: Callable, what: str) -> Any:
+        """``fn`` compiled as an inlined kernel part (built-ins come compiled already)."""
+        if self.builtin:
+            return fn
+        return _user_part(_python_function(fn, f"{self.KIND}.{what}"), self.key + "." + what)
+
+    def default_params(self) -> Any:
+        """The parameter dataclass with its defaults."""
+        cls = self.params[0] if isinstance(self.params, tuple) else self.params
+        try:
+            return cls()
+        except TypeError as exc:
+            raise ConfigError(
+                f"{self.KIND} {self.name!r}: its parameters need values ({exc})"
+            ) from None
+
+    def check_params(self, params: Any) -> Any:
+        """``params`` if it is an instance of the part's parameter dataclass."""
+        if not isinstance(params, self.params):
+            classes = self.params if isinstance(self.params, tuple) else (self.params,)
+            names = " or ".join(c.__name__ for c in classes)
+            raise ConfigError(
+                f"{self.KIND} {self.name!r}: parameters must be a {names}, got "
+                f"{type(params).__name__} {params!r}"
+            )
+        return params
+
+
+@cache
+def _user_part(fn: Callable, key: str) -> Any:
+    # One compiled dispatcher per user function (memoised: the kernels' memo keys on it).
+    return _jit.part(fn, inline=True, boundscheck=True)
+
+
+def _signatures() -> dict[str, tuple]:
+    """Argument types of each user function as the per-scenario kernel calls it."""
+    from numba import types as nt
+
+    f8, row = nt.float64, nt.Array(nt.float64, 1, "C")
+    others = nt.Array(nt.float64, 2, "F")  # the (N, 8) state rows, transposed
+    return {
+        "velocity": (f8, nt.int64, f8, f8, f8, f8, nt.UniTuple(f8, 6), f8, f8, f8, others, row),
+        "kinetics": (f8, f8, f8, f8, f8, row),
+        "rates": (f8, row, others, row, row, row, row),
+    }
+
+
+#: What each user function must return: a tuple of this many numbers (None: nothing).
+_RETURNS = {"velocity": 4, "kinetics": 3, "rates": None}
+
+
+@cache
+def check_compiles(part: _Part) -> None:
+    """Compile a user part's functions once, for the kernels' argument types.
+
+    A function numba cannot compile, or one that returns the wrong thing, is reported
+    naming the function and numba's reason (ConfigError) before any kernel is built.
+    """
+    if part.builtin:
+        return
+    from numba import types as nt
+    from numba.core.errors import NumbaError
+
+    for what, sig in _signatures().items():
+        fn = getattr(part, what, None)
+        if fn is None:
+            continue
+        py = _python_function(fn, f"{part.KIND}.{what}")
+        name = f"{part.KIND} {part.name!r}: {py.__module__}.{py.__qualname__}"
+        dispatcher = part.compiled(fn, what)
+        try:
+            dispatcher.compile(sig)
+        except NumbaError as exc:
+            reason = "\n    ".join(str(exc).strip().splitlines()[:12])
+            raise ConfigError(
+                f"{name} does not compile with numba (nopython mode):\n    {reason}"
+            ) from None
+        except Exception as exc:
+            raise ConfigError(f"{name} does not compile: {type(exc).__name__}: {exc}") from None
+        ret = dispatcher.overloads[sig].signature.return_type
+        want = _RETURNS[what]
+        if want is None:
+            continue
+        ok = isinstance(ret, nt.BaseTuple) and len(ret) == want
+        ok = ok and all(isinstance(t, nt.Number | nt.Boolean) for t in ret)
+        if not ok:
+            raise ConfigError(f"{name} must return a tuple of {want} numbers, returns {ret}")
+
+
+@dataclass(frozen=True, eq=False)
+class HuntingLaw(_Part):
+    """A hunting (guidance) law part.
+
+    ``velocity`` has the signature (every argument a float but where noted)::
+
+        velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, p)
+            -> (vdx, vdy, adx, ady)
+
+    - ``t`` [s]; ``i`` (int) the hunter's index; (x, y) [m] its position and (vx, vy)
+      [m/s] its velocity over ground;
+    - ``target``: a tuple (x, y, vx, vy, ax, ay) of what the hunter believes of the invader
+      (m, m/s, m/s²; over ground);
+    - its ring slot: radius ``l_d`` [m], bearing ``alpha_d`` = α_d(t) [rad] (from the hunter
+      to the invader) and its rate ``alpha_rate`` [rad/s];
+    - ``others``: a (8, N) array, ``others[c, j]`` the state component c
+      (:data:`usvhunt.layout.STATE`) of hunter j (read it for neighbour terms);
+    - ``p``: the law's parameter row (``pack(params)``, 1-D float array).
+
+    Returns the desired earth-frame velocity V_id [m/s] (the velocity over ground the
+    hunter should have) and its time derivative [m/s²] (the autopilot's feed-forward; 0.0 is
+    allowed, at some cost in tracking). Must be numba-compilable (nopython mode).
+    ``pack(params, gains) -> row`` maps the parameter dataclass to ``p`` (default: its
+    fields in order, :func:`default_pack`; ``gains`` is the scenario's
+    :class:`~usvhunt.autopilot.Gains`, whose ``k`` the paper's law takes by default). The
+    hunting errors that settle a run are those of the ring slots (eq. (9)), whatever the
+    law.
+    """
+
+    velocity: Callable = None  # type: ignore[assignment]
+    pack: Callable[[Any, Any], Sequence[float]] = None  # type: ignore[assignment]
+
+    KIND = "law"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _python_function(self.velocity, "law.velocity")
+        if self.pack is None:
+            object.__setattr__(self, "pack", lambda params, gains: default_pack(params))
+
+    @property
+    def compiled_velocity(self) -> Any:
+        """``velocity`` as a compiled part."""
+        return self.compiled(self.velocity, "velocity")
+
+
+@dataclass(frozen=True, eq=False)
+class VesselModel(_Part):
+    """A vessel (hull) part: 3-DOF, surge force and yaw moment as inputs, no sway actuator.
+
+    ``kinetics(u, v, r, tau1, tau3, p) -> (du, dv, dr)``: body accelerations [m/s², m/s²,
+    rad/s²] from body velocities (u, v [m/s], r [rad/s]) and inputs τ1 [N], τ3 [N·m];
+    ``p`` the vessel's parameter row (``pack(params)``). The kinematics (eq. (1)) are the
+    engine's. ``nominal(params) -> VesselParams``: the diagonal model (eq. (2)) that the
+    autopilots' model terms and an evasive invader use for this hull.
+    """
+
+    kinetics: Callable = None  # type: ignore[assignment]
+    nominal: Callable[[Any], Any] = None  # type: ignore[assignment]
+    pack: Callable[[Any], Sequence[float]] = default_pack
+
+    KIND = "vessel"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _python_function(self.kinetics, "vessel.kinetics")
+        if not callable(self.nominal):
+            raise ConfigError(f"vessel {self.name!r}: nominal must be callable")
+
+    @property
+    def compiled_kinetics(self) -> Any:
+        """``kinetics`` as a compiled part."""
+        return self.compiled(self.kinetics, "kinetics")
+
+
+@dataclass(frozen=True, eq=False)
+class InvaderMotion(_Part):
+    """An invader motion part.
+
+    ``rates(t, p, others, q, nominal, dp, out)`` writes the invader's state rates into
+    ``dp`` (8,) (state layout :data:`usvhunt.layout.STATE`; a prescribed motion uses x, y
+    only) and into ``out`` (7,) its velocity (vx, vy) [m/s] and acceleration (ax, ay)
+    [m/s²] through the water, its heading [rad] (NaN: along its course) and again its
+    velocity (:data:`usvhunt.layout.INVADER_SIGNALS`). ``p`` (8,) is its state, ``others``
+    the hunters' states (8, N) as in :class:`HuntingLaw`, ``q`` its parameter row and
+    ``nominal`` the hunters' diagonal vessel model (:data:`usvhunt.layout.NOMINAL`).
+    ``pack(params, heading, dt, n_steps) -> row`` builds ``q`` (``heading`` NaN or the
+    fixed heading [rad]); ``min_params`` is the shortest row ``rates`` reads.
+    """
+
+    rates: Callable = None  # type: ignore[assignment]
+    pack: Callable[..., Sequence[float]] = None  # type: ignore[assignment]
+    #: The feature this motion switches on ("evasive": capture metrics), or None.
+    feature: str | None = None
+
+    KIND = "invader"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _python_function(self.rates, "invader.rates")
+        if self.pack is None:
+            object.__setattr__(self, "pack", _pack_motion)
+
+    @property
+    def compiled_rates(self) -> Any:
+        """``rates`` as a compiled part."""
+        return self.compiled(self.rates, "rates")
+
+
+def _pack_motion(params: Any, heading: float, dt: float, n_steps: int) -> np.ndarray:
+    """Default invader packing: ``[heading, *fields]``."""
+    return np.concatenate([[heading], default_pack(params)])
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A part of ``kind`` and its parameters, as a scenario holds it.
+
+    ``part`` is a part object or its name (built-in short name or ``"module:attr"``);
+    ``params`` an instance of the part's parameter dataclass (None: its defaults).
+    """
+
+    kind: str
+    part: Any
+    params: Any = None
+
+    def __post_init__(self) -> None:
+        part = resolve(self.kind, self.part)
+        object.__setattr__(self, "part", part)
+        params = part.default_params() if self.params is None else part.check_params(self.params)
+        object.__setattr__(self, "params", params)
+
+    @property
+    def ref(self) -> str:
+        """How a scenario file names the part (:func:`reference`)."""
+        return reference(self.part)
+
+    def as_dict(self) -> dict[str, Any]:
+        """``{"kind": ref, **params}`` as a scenario file writes it."""
+        return {"kind": self.ref, **dataclasses.asdict(self.params)}
+
+
+@dataclass(frozen=True, eq=False)
+class Option:
+    """A built-in option part (disturbance, current, limits, safety, sensing, ...).
+
+    ``functions`` are its compiled functions (signatures in the defining module); ``lanes``
+    whether the lane kernel vectorises it; ``feature`` the name it adds to
+    :attr:`usvhunt.scenario.Scenario.features` when on (None: off or plain paper).
+    """
+
+    kind: str
+    name: str
+    functions: tuple
+    lanes: bool = True
+    feature: str | None = None
+
+    @property
+    def key(self) -> str:
+        """Names the option in kernel keys."""
+        return self.name
+
+
+#: The part kinds a user can bring, by the name they have in scenario files.
+USER_KINDS: dict[str, type[_Part]] = {
+    "law": HuntingLaw,
+    "vessel": VesselModel,
+    "invader": InvaderMotion,
+}
+_BUILTINS: dict[str, dict[str, _Part]] = {kind: {} for kind in USER_KINDS}
+
+
+def register(part: _Part) -> _Part:
+    """Register a built-in part under its short name (the package's own modules do this)."""
+    kind = part.KIND
+    if part.name in _BUILTINS[kind]:
+        raise ConfigError(f"{kind} part {part.name!r} is registered twice")
+    _BUILTINS[kind][part.name] = part
+    return part
+
+
+def builtin_names(kind: str) -> list[str]:
+    """Short names of the built-in parts of ``kind``."""
+    _load_builtins()
+    return sorted(_BUILTINS[kind])
+
+
+def _load_builtins() -> None:
+    # The built-ins register themselves when their modules are imported.
+    from . import hunting_law, invader, vessel  # noqa: F401
+
+
+def resolve(kind: str, ref: Any) -> _Part:
+    """The part of ``kind`` named ``ref``: a built-in name, ``"module:attr"``, or a part.
+
+    Raises ConfigError naming the reference: unknown name (with close matches), a module
+    that cannot be imported (with the reason), a missing attribute, or an object that is
+    not a part of this kind.
+    """
+    cls = USER_KINDS.get(kind)
+    if cls is None:
+        raise ConfigError(f"unknown part kind {kind!r}; choose one of {sorted(USER_KINDS)}")
+    if isinstance(ref, cls):
+        return ref
+    if not isinstance(ref, str):
+        raise ConfigError(
+            f"{kind}.kind must be a name or 'module:attr', got {type(ref).__name__} {ref!r}"
+        )
+    return _resolve_name(kind, ref)
+
+
+def _resolve_name(kind: str, ref: str) -> _Part:
+    # Not memoised: importlib returns the module already imported (so the same part
+    # object, which the kernel memo keys on), and a module imported anew is honoured.
+    _load_builtins()
+    cls = USER_KINDS[kind]
+    if ":" not in ref:
+        try:
+            return _BUILTINS[kind][ref]
+        except KeyError:
+            names = sorted(_BUILTINS[kind])
+            close = difflib.get_close_matches(ref, names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(
+                f"{kind}.kind: unknown {kind} {ref!r}{hint}; choose one of {names} or give "
+                f"your own as 'module:attr'",
+                field=f"{kind}.kind",
+            ) from None
+    module_name, _, attr = ref.partition(":")
+    if not module_name or not attr:
+        raise ConfigError(f"{kind}.kind: {ref!r} must be 'module:attr'", field=f"{kind}.kind")
+    module = _import(kind, ref, module_name)
+    obj: Any = module
+    for name in attr.split("."):
+        try:
+            obj = getattr(obj, name)
+        except AttributeError:
+            raise ConfigError(
+                f"{kind}.kind: module {module_name!r} has no attribute {attr!r}",
+                field=f"{kind}.kind",
+            ) from None
+    if not isinstance(obj, cls):
+        raise ConfigError(
+            f"{kind}.kind: {ref!r} is a {type(obj).__name__}, not a usvhunt.parts.{cls.__name__}",
+            field=f"{kind}.kind",
+        )
+    return obj
+
+
+def _import(kind: str, ref: str, module_name: str) -> Any:
+    """Import ``module_name``; the current directory counts as importable."""
+    cwd = str(Path.cwd())
+    if cwd not in sys.path and "" not in sys.path:
+        # A console script's sys.path starts at its own directory, not the user's:
+        # a module beside the scenario file in the working directory is what users expect.
+        sys.path.append(cwd)
+    try:
+        return importlib.import_module(module_name)
+    except Exception as exc:  # any error in the user's module: name it, with the reason
+        raise ConfigError(
+            f"{kind}.kind: cannot import {module_name!r} for {ref!r}: {type(exc).__name__}: {exc}",
+            field=f"{kind}.kind",
+        ) from None
+
+
+def reference(part: _Part) -> str:
+    """How a scenario file names ``part``: its short name, or ``module:attr``.
+
+    A user part is found by identity among the attributes of the module that defines its
+    function; a part not bound to a module attribute has no reference (ConfigError).
+    """
+    if part.builtin:
+        return part.name
+    fn = _python_function(
+        getattr(part, "velocity", None) or getattr(part, "kinetics", None) or part.rates,
+        part.KIND,
+    )
+    module = sys.modules.get(fn.__module__)
+    for name, value in vars(module).items() if module else ():
+        if value is part:
+            return f"{fn.__module__}:{name}"
+    raise ConfigError(
+        f"{part.KIND} part {part.name!r} is not a module attribute; define it at the top "
+        f"level of {fn.__module__!r} so that files and workers can name it"
+    )
+
+
+def is_finite_row(row: np.ndarray) -> bool:
+    """Whether every entry of a packed row is finite."""
+    return bool(np.all(np.isfinite(row)))
+
+
+def pack_row(part: _Part, params: Any, *args: Any) -> np.ndarray:
+    """``part.pack(params, *args)`` as a finite float64 row, or ConfigError naming the part."""
+    try:
+        row = np.asarray(part.pack(params, *args), dtype=np.float64)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        raise ConfigError(
+            f"{part.KIND} {part.name!r}: pack({params!r}) raised {type(exc).__name__}: {exc}"
+        ) from None
+    if row.ndim != 1:
+        raise ConfigError(f"{part.KIND} {part.name!r}: pack must return a 1-D row, got {row.shape}")
+    if part.KIND != "invader" and not is_finite_row(row):
+        raise ConfigError(f"{part.KIND} {part.name!r}: pack gave non-finite values {row!r}")
+    return row
+
+
+__all__ = [
+    "Choice",
+    "HuntingLaw",
+    "InvaderMotion",
+    "Option",
+    "VesselModel",
+    "builtin_names",
+    "default_pack",
+    "reference",
+    "register",
+    "resolve",
+]

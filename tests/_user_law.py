@@ -1,0 +1,29 @@
+"""A user's hunting law, as module source text for tests that write it outside the package.
+
+The paper's law with its gain multiplied by ``boost`` (``boost = 1`` is the paper's law
+with ``k`` from the parameters); ``other`` is a second part with the same function.
+"""
+
+BOOSTED_LAW = """
+from dataclasses import dataclass
+
+from usvhunt.hunting_law import desired_velocity
+from usvhunt.parts import HuntingLaw
+
+
+@dataclass(frozen=True)
+class Gain:
+    k: float = 0.1
+    boost: float = 1.0
+
+
+def boosted(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, p):
+    vdx, vdy, adx, ady, _, _, _ = desired_velocity(
+        target[0], target[1], target[2], target[3], target[4], target[5], x, y, vx, vy,
+        l_d, alpha_d, alpha_rate, p[0] * p[1])
+    return vdx, vdy, adx, ady
+
+
+law = HuntingLaw("boosted", params=Gain, velocity=boosted)
+other = HuntingLaw("other", params=Gain, velocity=boosted)
+"""
