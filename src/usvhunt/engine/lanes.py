@@ -247,9 +247,8 @@ def make_run_block(config: KernelConfig, block: int):
             for lane in range(n_lanes):
                 b = b0 + lane
                 fix(step, t, ps[lane], a.estimate[b], a.noise[b], a.env[b])
-            # Two call sites of the right-hand side (the step point, then the three inner
-            # stages): with one, the stage's arrays reach the vectorised loop as a select
-            # of two, and LLVM no longer vectorises it (measured: 2.8x slower).
+            # Two call sites of the right-hand side, the step point and then the three inner
+            # stages (``rates`` is not inlined, so the second costs no compile time).
             rates(
                 t, b0, xs, ps, a.invader_par, a.nominal, a.env, a.estimate, a.disturbance,
                 a.inputs, *soa, ks[0], qs[0], sg, io,
