@@ -8,13 +8,13 @@ divergence screen are the per-scenario forms of :mod:`.observe` and :mod:`.scree
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections import namedtuple
 
 import numba
 import numpy as np
 
 from .. import _jit
-from ..layout import N_INVADER_SIGNALS, N_SIGNALS, N_STATE, Rates
+from ..layout import N_INVADER_SIGNALS, N_SIGNALS, N_STATE, KernelArrays, Rates
 from .compose import ground_velocity, make_hunter, make_invader
 from .config import KernelConfig
 from .integrate import axpy, axpy1, rk4_combine, rk4_combine1
@@ -22,21 +22,10 @@ from .observe import observe, path, record, record_row
 from .screen import OK, check
 from .validate import make_validators
 
-
-class Row(NamedTuple):
-    """Scenario b's rows of a :class:`~usvhunt.layout.KernelArrays` (see there)."""
-
-    vessel: np.ndarray
-    nominal: np.ndarray
-    slots: np.ndarray
-    law: np.ndarray
-    gains: np.ndarray
-    invader_par: np.ndarray
-    disturbance: np.ndarray
-    inputs: np.ndarray
-    env: np.ndarray
-    estimate: np.ndarray
-    noise: np.ndarray
+#: Scenario b's rows of a :class:`~usvhunt.layout.KernelArrays`: every field but the
+#: states, derived from the bundle so the two cannot drift apart (module level, so that
+#: cached kernels can name the class).
+Row = namedtuple("Row", [f for f in KernelArrays._fields if f not in ("hunters", "invader")])
 
 
 @_jit.part(inline=True)
