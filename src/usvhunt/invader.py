@@ -331,8 +331,14 @@ def _flee_direction(p, hunters, strategy):
         return math.atan2(fy, fx)
     theta = np.empty(n)
     for j in range(n):
-        theta[j] = math.atan2(hunters[1, j] - yp, hunters[0, j] - xp)
-    theta.sort()
+        # Insertion sort as the bearings arrive: N is a handful, and numba's general
+        # sort (np.sort) would add two quicksort variants, 2.4 s, to the compile time.
+        a = math.atan2(hunters[1, j] - yp, hunters[0, j] - xp)
+        k = j
+        while k > 0 and theta[k - 1] > a:
+            theta[k] = theta[k - 1]
+            k -= 1
+        theta[k] = a
     best = theta[0] + 2.0 * math.pi - theta[n - 1]
     mid = theta[n - 1] + 0.5 * best
     for j in range(n - 1):
