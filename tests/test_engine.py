@@ -19,15 +19,21 @@ PROBE = textwrap.dedent(
     import json, sys, usvhunt
     from usvhunt._jit import source_digest
     from usvhunt.engine import build_kernel
+    from usvhunt.engine.observe import observe
+    from usvhunt.disturbance import multisine_disturbance
     out = {"digest": source_digest()}
     for name in sys.argv[1:]:
         sc = usvhunt.get_scenario(name).with_gains("tuned")
         m = usvhunt.simulate(sc).metrics()
-        stats = build_kernel(sc.kernel_config()).run_serial.stats
+        stats = build_kernel(sc.kernel_config()).run_serial.compiled.stats
         out[name] = {"hits": sum(stats.cache_hits.values()),
                      "misses": sum(stats.cache_misses.values()),
                      "settling": m["settling_time_s"],
                      "errors": m["final_distance_error_m"]}
+    # Parts (not kernels): one every configuration calls, one only paper-disturbed's.
+    for part in (observe, multisine_disturbance):
+        out[part.py_func.__name__] = [sum(part.stats.cache_hits.values()),
+                                      sum(part.stats.cache_misses.values())]
     print(json.dumps(out))
     """
 )
@@ -64,6 +70,29 @@ def test_disk_cache_serves_each_configuration_its_own_kernel(tmp_path):
         assert both[name]["errors"] == alone[name]["errors"]
     assert first["paper-sinusoidal"]["settling"] != second["paper-disturbed"]["settling"]
     assert any(tmp_path.rglob("*.nbi"))
+    # The parts are cached too: the second process compiled paper-disturbed's kernel from
+    # the observers the first one cached, and only the disturbance part anew.
+    assert first["observe"] == [0, 1] and first["multisine_disturbance"] == [0, 0]
+    assert second["observe"] == [1, 0] and second["multisine_disturbance"] == [0, 1]
+    assert both["observe"] == [0, 0]  # both kernels loaded whole: no part was needed
+    parts = {p.name for p in tmp_path.rglob("usvhunt-parts-*")}
+    assert parts == {f"usvhunt-parts-{first['digest'][:20]}"}
+
+
+def test_only_the_packages_own_parts_are_cached_and_under_the_source_digest():
+    from usvhunt import _jit
+    from usvhunt.engine.lanes import lane_row
+    from usvhunt.engine.observe import observe
+
+    assert isinstance(observe._cache, _jit._PartCache)
+    assert observe._cache.cache_path.endswith(f"usvhunt-parts-{_jit.source_digest()[:20]}")
+
+    def outside(x):
+        return x + 1.0
+
+    # A user's function (here a test's) and generated code are not cached on disk.
+    assert not isinstance(_jit.part(outside)._cache, _jit._PartCache)
+    assert not isinstance(lane_row(3)._cache, _jit._PartCache)
 
 
 def test_kernels_are_memoised_per_configuration():
@@ -142,9 +171,11 @@ def test_modules_left_out_of_the_kernel_digest_hold_no_compiled_code():
         for marker in ("njit", "_jit", "@part", "numba.jit", "vectorize("):
             assert marker not in text, f"{name} uses {marker!r} but is left out of the digest"
     hashed = {p.relative_to(package).as_posix() for p in _jit.kernel_sources()}
-    # The engine is a package now: every one of its modules composes compiled code.
+    # The engine is a package: every one of its modules composes compiled code, but for
+    # the argument checks, plain Python since they left the kernels.
     engine = {p.relative_to(package).as_posix() for p in (package / "engine").glob("*.py")}
     assert "engine/compose.py" in engine and "engine/__init__.py" in engine
+    engine -= {"engine/validate.py"}
     assert engine | {"parts.py", "vessel.py", "hunting_law.py", "_jit.py", "layout.py"} <= hashed
     assert not hashed & _jit.HOST_ONLY
     assert hashed | _jit.HOST_ONLY == modules

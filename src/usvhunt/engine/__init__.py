@@ -23,7 +23,7 @@ compiles each entry point on its first call. The modules:
 ``observe.py``      recording and online metrics (separation, peaks, settling, path)
 ``integrate.py``    RK4 arithmetic
 ``screen.py``       the divergence screen and the status codes
-``validate.py``     argument checks before any loop
+``validate.py``     argument checks before the compiled code (plain Python)
 ==================  ====================================================================
 
 Array layouts (the :class:`~usvhunt.layout.KernelArrays` bundle, :class:`~usvhunt.layout.Span`,
@@ -53,7 +53,7 @@ from .compose import KINEMATIC_TURN_RATE
 from .config import OPTIONS, Kernel, KernelConfig, lanes_supported
 from .lanes import LANES
 from .screen import DIVERGED, DIVERGENCE_BOUND, MIN_RANGE, OK, ON_INVADER, POSITION_BOUND
-from .validate import MAX_STEP
+from .validate import MAX_STEP, Checked, make_validators
 
 __all__ = [
     "DIVERGED", "DIVERGENCE_BOUND", "ENV", "GAINS", "INVADER_RECORD", "INVADER_SIGNALS",
@@ -76,7 +76,10 @@ def build_kernel(config: KernelConfig | None = None) -> Kernel:
 def _build(config: KernelConfig) -> Kernel:
     run_serial, run_parallel, deriv = rk4.make_entry_points(config)
     lanes_serial, lanes_parallel = lanes.make_entry_points(config, LANES)
+    check_run, check_deriv = make_validators(config)
     return Kernel(
-        config=config, deriv=deriv, run_serial=run_serial, run_parallel=run_parallel,
-        run_lanes_serial=lanes_serial, run_lanes_parallel=lanes_parallel,
+        config=config, deriv=Checked(deriv, check_deriv),
+        run_serial=Checked(run_serial, check_run), run_parallel=Checked(run_parallel, check_run),
+        run_lanes_serial=Checked(lanes_serial, check_run),
+        run_lanes_parallel=Checked(lanes_parallel, check_run),
     )  # fmt: skip

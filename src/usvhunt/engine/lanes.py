@@ -35,7 +35,6 @@ from .config import KernelConfig
 from .integrate import axpy, axpy_lanes, increment, rk4_combine_lanes
 from .observe import gather, observe_lanes, path_lanes, record, record_row
 from .screen import OK, check_exact, screen_lanes
-from .validate import make_validators
 
 #: Scenarios per block: a block's working set (≈ 2 kB per scenario with 3 hunters) stays in
 #: the L2 cache, and blocks are what threads share out. LLVM guards the vectorised loop
@@ -325,18 +324,18 @@ def _borrow_all(arrays):
 
 
 def make_entry_points(config: KernelConfig, block: int):
-    """Compile ``(run_lanes_serial, run_lanes_parallel)`` for ``config``, blocks of ``block``."""
+    """Compile ``(run_lanes_serial, run_lanes_parallel)`` for ``config``, blocks of ``block``.
+
+    Unchecked, as those of :func:`.rk4.make_entry_points`.
+    """
     run_block, _ = make_run_block(config, block)
-    check_run, _ = make_validators(config)
     key, cache = f"{config.key}-block{block}", config.builtin
 
     def serial(arrays, span, tol, records, stats, status):
-        check_run(arrays, span, tol, records, stats, status)
         for blk in range((arrays.hunters.shape[0] + block - 1) // block):
             run_block(blk, arrays, span, tol, records, stats, status)
 
     def parallel(arrays, span, tol, records, stats, status):
-        check_run(arrays, span, tol, records, stats, status)
         for blk in numba.prange((arrays.hunters.shape[0] + block - 1) // block):
             run_block(blk, arrays, span, tol, records, stats, status)
 

@@ -20,7 +20,6 @@ from .config import KernelConfig
 from .integrate import axpy, axpy1, rk4_combine, rk4_combine1
 from .observe import observe, path, record, record_row
 from .screen import OK, check
-from .validate import make_validators
 
 #: Scenario b's rows of a :class:`~usvhunt.layout.KernelArrays`: every field but the
 #: states, derived from the bundle so the two cannot drift apart (module level, so that
@@ -79,12 +78,15 @@ def make_rates(config: KernelConfig):
 
 
 def make_entry_points(config: KernelConfig):
-    """Compile ``(run_serial, run_parallel, deriv)`` of the per-scenario kernel."""
+    """Compile ``(run_serial, run_parallel, deriv)`` of the per-scenario kernel.
+
+    The compiled functions do not check their arguments: :func:`usvhunt.engine.build_kernel`
+    puts them behind the checks of :mod:`.validate`.
+    """
     rates = make_rates(config)
     fix = config.option("sensing").functions[1]
     law_sample = config.law.compiled_sample
     memory = config.law.sample is not None  # build-time: no call for a law without memory
-    check_run, check_deriv = make_validators(config)
     key, cache = config.key, config.builtin
 
     def run_one(b, arrays, span, tol, records, stats, status):
@@ -152,12 +154,10 @@ def make_entry_points(config: KernelConfig):
     run_one = _jit.part(run_one, key=key)
 
     def serial(arrays, span, tol, records, stats, status):
-        check_run(arrays, span, tol, records, stats, status)
         for b in range(arrays.hunters.shape[0]):
             run_one(b, arrays, span, tol, records, stats, status)
 
     def parallel(arrays, span, tol, records, stats, status):
-        check_run(arrays, span, tol, records, stats, status)
         for b in numba.prange(arrays.hunters.shape[0]):
             run_one(b, arrays, span, tol, records, stats, status)
 
@@ -166,7 +166,6 @@ def make_entry_points(config: KernelConfig):
 
         Returns whether any hunter's input is saturated.
         """
-        check_deriv(arrays, b, out)
         w = _jit.borrow
         return rates(t, w(arrays.hunters[b]), w(arrays.invader[b]), row_of(arrays, b), out)
 

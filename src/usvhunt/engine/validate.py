@@ -1,17 +1,24 @@
 """Argument checks of the kernel entry points: no input can make a kernel index out of bounds.
 
 The parts index their arrays without bounds checks (a checked index costs a branch in the
-hot loop, and numba's setitem checks are off). The two functions built here, called once
-per entry-point call before any loop, check every size an index can reach and raise
-:class:`~usvhunt.errors.ConfigError` naming the argument. Values (finiteness, ranges) are
-the business of :mod:`usvhunt.simulation`, which checks them before calling.
+hot loop, and numba's setitem checks are off). Every entry point of a
+:class:`~usvhunt.engine.config.Kernel` is therefore a :class:`Checked` call: before the
+compiled code runs, the checks built here look at every size an index can reach and raise
+:class:`~usvhunt.errors.ConfigError` naming the argument, the shape it must have and the
+shape it has. They are plain Python: checking shapes needs no compiled code, and compiling
+them took a seventh of a kernel's first compile (measured, docs/performance.md). Values
+(finiteness, ranges) are the business of :mod:`usvhunt.simulation`, which checks them
+before calling.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
-from .. import _jit
+import numpy as np
+
 from ..errors import ConfigError
 from ..layout import (
     N_ENV,
@@ -36,99 +43,127 @@ from .config import KernelConfig
 MAX_STEP = 2**62
 
 
+class _AtLeast(int):
+    """A size in :func:`_shape`'s ``want`` that is a lower bound."""
+
+
+def _shape(where: str, name: str, a: Any, want: tuple, text: str) -> None:
+    """Refuse ``a`` unless it is an array of ``want``'s shape.
+
+    An entry of ``want`` is a size, None (any size) or an :class:`_AtLeast` bound.
+    """
+    shape = getattr(a, "shape", None)
+    if shape == want:
+        return  # the common case, at the cost of one comparison
+    if shape is not None and len(shape) == len(want):
+        for size, w in zip(shape, want, strict=True):
+            if w is not None and (size < w if isinstance(w, _AtLeast) else size != w):
+                break
+        else:
+            return
+    got = "no array" if shape is None else str(tuple(shape))
+    least = "".join(f", P >= {w}" for w in want if isinstance(w, _AtLeast))
+    raise ConfigError(f"{where}: {name} must have shape {text}{least}, got {got}")
+
+
 def make_validators(config: KernelConfig):
-    """``(check_run, check_deriv)``: the argument checks of the entry points of ``config``."""
-    n_law, n_vessel = config.law.min_params, config.vessel.min_params
-    n_invader = config.invader.min_params
+    """``(check_run, check_deriv)``: the argument checks of the entry points of ``config``.
+
+    ``check_run(arrays, span, tol, records, stats, status)`` and ``check_deriv(t, arrays,
+    b, out)`` take the arguments of the entry points they guard.
+    """
+    n_law, n_vessel = _AtLeast(config.law.min_params), _AtLeast(config.vessel.min_params)
+    n_invader = _AtLeast(config.invader.min_params)
     kalman = config.sensing == "kalman"
 
-    def check_arrays(a):
-        b, n = a.hunters.shape[0], a.hunters.shape[1]
-        if a.hunters.shape[2] != N_STATE:
-            raise ConfigError("kernel: hunters must have shape (B, N, 8)")
-        if a.invader.shape[0] != b or a.invader.shape[1] != N_STATE:
-            raise ConfigError("kernel: invader must have shape (B, 8)")
-        if a.vessel.shape[0] != b or a.vessel.shape[1] < n_vessel:
-            raise ConfigError("kernel: vessel is shorter than the vessel part's row")
-        if a.nominal.shape[0] != b or a.nominal.shape[1] != N_NOMINAL:
-            raise ConfigError("kernel: nominal must have shape (B, 6)")
-        if a.slots.shape[0] != b or a.slots.shape[1] != n or a.slots.shape[2] != N_SLOT:
-            raise ConfigError("kernel: slots must have shape (B, N, 3)")
-        if a.law.shape[0] != b or a.law.shape[1] < n_law:
-            raise ConfigError("kernel: law is shorter than the hunting law's row")
-        if a.gains.shape[0] != b or a.gains.shape[1] != N_GAINS:
-            raise ConfigError("kernel: gains must have shape (B, 9)")
-        if a.invader_par.shape[0] != b or a.invader_par.shape[1] < n_invader:
-            raise ConfigError("kernel: invader_par is shorter than the invader model's row")
-        d = a.disturbance
-        if d.shape[0] != b or d.shape[1] != n or d.shape[2] != 4 or d.shape[4] != 3:
-            raise ConfigError("kernel: disturbance must have shape (B, N, 4, M, 3)")
-        if a.inputs.shape[0] != b or a.inputs.shape[1] != n or a.inputs.shape[2] != N_INPUTS:
-            raise ConfigError("kernel: inputs must have shape (B, N, 2)")
-        if a.env.shape[0] != b or a.env.shape[1] != N_ENV:
-            raise ConfigError("kernel: env must have shape (B, 13)")
-        if a.estimate.shape[0] != b or a.estimate.shape[1] != 11:
-            raise ConfigError("kernel: estimate must have shape (B, 11)")
-        if a.noise.shape[0] != b or a.noise.shape[2] != 2:
-            raise ConfigError("kernel: noise must have shape (B, K, 2)")
+    def check_arrays(a) -> tuple[int, int]:
+        shape = getattr(a.hunters, "shape", ())
+        b, n = (shape[0], shape[1]) if len(shape) == 3 else (None, None)
+        k = "kernel"
+        _shape(k, "hunters", a.hunters, (None, None, N_STATE), "(B, N, 8)")
+        _shape(k, "invader", a.invader, (b, N_STATE), "(B, 8)")
+        _shape(k, "vessel", a.vessel, (b, n_vessel), "(B, P), the vessel part's row")
+        _shape(k, "nominal", a.nominal, (b, N_NOMINAL), "(B, 6)")
+        _shape(k, "slots", a.slots, (b, n, N_SLOT), "(B, N, 3)")
+        _shape(k, "law", a.law, (b, n_law), "(B, P), the hunting law's row")
+        _shape(k, "gains", a.gains, (b, N_GAINS), "(B, 9)")
+        _shape(k, "invader_par", a.invader_par, (b, n_invader), "(B, P), the invader's row")
+        _shape(k, "disturbance", a.disturbance, (b, n, 4, None, 3), "(B, N, 4, M, 3)")
+        _shape(k, "inputs", a.inputs, (b, n, N_INPUTS), "(B, N, 2)")
+        _shape(k, "env", a.env, (b, N_ENV), "(B, 13)")
+        _shape(k, "estimate", a.estimate, (b, 11), "(B, 11)")
+        _shape(k, "noise", a.noise, (b, None, 2), "(B, K, 2)")
         return b, n
 
-    check_arrays = _jit.part(check_arrays, key="validate-arrays-" + config.key)
-
-    def check_run(a, span, tol, records, stats, status):
+    def check_run(a, span, tol, records, stats, status) -> None:
         b, n = check_arrays(a)
-        if tol.shape[0] != N_TOL:
-            raise ConfigError("kernel: tol must have shape (3,)")
-        if stats.shape[0] != b or stats.shape[1] != N_STATS:
-            raise ConfigError("kernel: stats must have shape (B, 6)")
-        if status.shape[0] != b or status.shape[1] != N_STATUS:
-            raise ConfigError("kernel: status must have shape (B, 6)")
+        k = "kernel"
+        _shape(k, "tol", tol, (N_TOL,), "(3,)")
+        _shape(k, "stats", stats, (b, N_STATS), "(B, 6)")
+        _shape(k, "status", status, (b, N_STATUS), "(B, 6)")
         step0, n_steps = span.step0, span.n_steps
         if step0 < 0 or n_steps < 0 or n_steps > MAX_STEP - step0:
             raise ConfigError("kernel: step0 and n_steps must be >= 0, step0 + n_steps <= 2**62")
         if not (span.dt > 0.0 and math.isfinite(span.dt)):
-            raise ConfigError("kernel: dt must be finite and > 0")
+            raise ConfigError(f"kernel: dt must be finite and > 0, got {span.dt}")
         if span.record_every < 1:
-            raise ConfigError("kernel: record_every must be >= 1")
+            raise ConfigError(f"kernel: record_every must be >= 1, got {span.record_every}")
         if span.rec0 > step0 or span.rec_end < step0 + n_steps or span.rec_end > MAX_STEP:
             raise ConfigError("kernel: the record span must hold the steps of the call")
-        n_rec = records.hunters.shape[0]
+        rh, ri, rs = records.hunters, records.invader, records.signals
+        _shape(k, "rec_hunters", rh, (None, None, None, None), "(R, B, N, 8)")
+        n_rec = rh.shape[0]
         extent = span.rec_end - span.rec0
         rows = extent // span.record_every + 1 + (1 if extent % span.record_every != 0 else 0)
         if n_rec != 0 and n_rec != rows:
-            raise ConfigError("kernel: rec_hunters must have one row per recorded step or none")
-        if records.invader.shape[0] != n_rec or records.signals.shape[0] != n_rec:
-            raise ConfigError("kernel: the record arrays must have the same number of rows")
-        rh, ri, rs = records.hunters, records.invader, records.signals
-        if n_rec > 0 and (rh.shape[1] != b or rh.shape[2] != n or rh.shape[3] != N_STATE):
-            raise ConfigError("kernel: rec_hunters must have shape (R, B, N, 8)")
-        if n_rec > 0 and (ri.shape[1] != b or ri.shape[2] != N_INVADER_RECORD):
-            raise ConfigError("kernel: rec_invader must have shape (R, B, 5)")
-        if n_rec > 0 and (rs.shape[1] != b or rs.shape[2] != n or rs.shape[3] != N_SIGNALS):
-            raise ConfigError("kernel: rec_signals must have shape (R, B, N, 7)")
+            raise ConfigError(
+                f"kernel: rec_hunters must have one row per recorded step ({rows}) or none, "
+                f"got {n_rec}"
+            )
+        if n_rec > 0:
+            _shape(k, "rec_hunters", rh, (n_rec, b, n, N_STATE), "(R, B, N, 8)")
+            _shape(k, "rec_invader", ri, (n_rec, b, N_INVADER_RECORD), "(R, B, 5)")
+            _shape(k, "rec_signals", rs, (n_rec, b, n, N_SIGNALS), "(R, B, N, 7)")
+        else:  # no records: empty buffers of any other sizes
+            _shape(k, "rec_invader", ri, (0, None, None), "(0, B, 5) like rec_hunters")
+            _shape(k, "rec_signals", rs, (0, None, None, None), "(0, B, N, 7) like rec_hunters")
         if kalman:
-            last = step0 + n_steps
-            for k in range(b):
-                every = a.env[k, SENSE]
-                if not (every >= 1.0 and every <= MAX_STEP):
-                    raise ConfigError("kernel: env sense_every must be in [1, 2**62]")
-                if a.noise.shape[1] <= last // int(every):
-                    raise ConfigError("kernel: noise has fewer fixes than the steps need")
+            every = a.env[:, SENSE]
+            if not np.all((every >= 1.0) & (every <= MAX_STEP)):
+                raise ConfigError("kernel: env sense_every must be in [1, 2**62]")
+            if b and a.noise.shape[1] <= (step0 + n_steps) // every.astype(np.int64).min():
+                raise ConfigError("kernel: noise has fewer fixes than the steps need")
 
-    def check_deriv(a, b, out):
+    def check_deriv(t, a, b, out) -> None:
         n_b, n = check_arrays(a)
         if b < 0 or b >= n_b:
-            raise ConfigError("deriv: scenario index b out of range")
+            raise ConfigError(f"deriv: scenario index b out of range [0, {n_b}), got {b}")
         if kalman and a.noise.shape[1] < 1:
             raise ConfigError("deriv: noise has no fix")
-        if (
-            out.hunters.shape[0] != n or out.hunters.shape[1] != N_STATE
-            or out.invader.shape[0] != N_STATE or out.signals.shape[0] != n
-            or out.signals.shape[1] != N_SIGNALS
-            or out.invader_signals.shape[0] != N_INVADER_SIGNALS
-            or out.ground.shape[0] != n or out.ground.shape[1] != 4
-        ):  # fmt: skip
-            raise ConfigError("deriv: an output buffer does not match the layout in layout.py")
+        d = "deriv: an output buffer"
+        _shape(d, "hunters", out.hunters, (n, N_STATE), "(N, 8)")
+        _shape(d, "invader", out.invader, (N_STATE,), "(8,)")
+        _shape(d, "signals", out.signals, (n, N_SIGNALS), "(N, 7)")
+        _shape(d, "invader_signals", out.invader_signals, (N_INVADER_SIGNALS,), "(7,)")
+        _shape(d, "ground", out.ground, (n, 4), "(N, 4)")
 
-    key = "validate-" + config.key
-    return _jit.part(check_run, key=key), _jit.part(check_deriv, key=key)
+    return check_run, check_deriv
+
+
+class Checked:
+    """A compiled entry point behind its argument checks: ``check(*args)``, then the call.
+
+    ``compiled`` is the numba function itself (its ``stats``, ``signatures``), for a caller
+    that owns buffers it has already checked and calls in a loop.
+    """
+
+    __slots__ = ("check", "compiled")
+
+    def __init__(self, compiled: Any, check: Callable[..., None]) -> None:
+        self.compiled = compiled
+        self.check = check
+
+    def __call__(self, *args: Any) -> Any:
+        """Check ``args``, then call the compiled function with them."""
+        self.check(*args)
+        return self.compiled(*args)

@@ -296,9 +296,9 @@ class BatchCore:
         lane = use_lanes(kernel, b, b >= LANES_MIN if lanes is None else lanes)
         parallel = self.threads > 1
         if lane:
-            self._run = kernel.run_lanes_parallel if parallel else kernel.run_lanes_serial
+            entry = kernel.run_lanes_parallel if parallel else kernel.run_lanes_serial
         else:
-            self._run = kernel.run_parallel if parallel else kernel.run_serial
+            entry = kernel.run_parallel if parallel else kernel.run_serial
         self.lanes = lane
         #: RK4 steps each sub-environment has done since its start, (B,) int64.
         self.clock = np.zeros(b, dtype=np.int64)
@@ -330,6 +330,17 @@ class BatchCore:
             np.full((1, b, n, rec[0]), np.nan), np.full((1, b, rec[1]), np.nan),
             np.full((1, b, n, rec[2]), np.nan),
         )  # fmt: skip
+        # The kernel is called once per step with buffers that are all made here: their
+        # shapes are checked once, with the spans the step and the reset calls use, and
+        # the calls go to the compiled entry point (its checks cost a fifth of a single
+        # environment's step).
+        k = self.options.substeps
+        tol = self.stepper.tol
+        entry.check(self.arrays, Span(0, k, sc.dt, 0, k, k, 0), tol, self._rec_step, self.stats,
+                    self.status)  # fmt: skip
+        entry.check(self.arrays, Span(0, 0, sc.dt, 0, 1, 0, 1), tol, self._rec_reset, self.stats,
+                    self.status)  # fmt: skip
+        self._run = entry.compiled
         self.last_hunters = np.full((b, n, len(STATE)), np.nan)
         self.last_invader = np.full((b, len(INVADER_RECORD)), np.nan)
         self.last_signals = np.full((b, n, len(SIGNALS)), np.nan)
