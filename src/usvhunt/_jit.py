@@ -9,14 +9,21 @@ from the package's source and the part's name makes those keys stable, and any e
 to a module that can change a kernel changes every key, so a stale kernel is never loaded
 (host-side modules such as the CLI or the plots are left out: :data:`HOST_ONLY`).
 
-Parts themselves are not cached on disk: numba only checks the timestamp of the file
-that defines a cached function, so a cached part could keep a stale copy of a callee
-from another module. They are compiled inside the (cached) kernels anyway.
+The package's parts are cached on disk too, in a directory of their own per
+:func:`source_digest` (:class:`_PartCache`): numba checks only the file that defines a
+cached function, so a part cached beside its source could keep a stale copy of a callee
+from another module; under the digest, an edit to any kernel module starts a new
+directory. A new configuration then compiles only the closures it composes, not the
+parts they call (measured: docs/performance.md). A user's part is not cached.
 """
 
 from __future__ import annotations
 
 import hashlib
+import inspect
+import os
+import shutil
+import time
 import uuid
 from collections.abc import Callable
 from functools import cache
@@ -26,6 +33,7 @@ from typing import Any
 import llvmlite.binding as llvm
 import numba
 from numba.core import cgutils, types
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic
 
@@ -48,6 +56,7 @@ llvm.set_option("", "-vectorize-memory-check-threshold=1024")
 HOST_ONLY = frozenset(
     {
         "__init__.py", "__main__.py", "animation.py", "bench.py", "benchmark.py", "cli.py",
+        "engine/validate.py",
         "errors.py", "manoeuvre.py", "metrics.py", "output.py", "plots.py", "report.py",
         "reproduce.py", "ring.py", "scenario.py", "simulation.py",
         "sweep/__init__.py", "sweep/execute.py", "sweep/plan.py", "sweep/spec.py",
@@ -101,10 +110,81 @@ def _stabilise(dispatcher: Any, fn: Callable, key: str) -> Any:
     return dispatcher
 
 
+#: Age [s] beyond which the part cache of another source digest is removed (a day).
+STALE_SECONDS = 86_400.0
+
+
+def _age(path: str) -> float:
+    try:
+        return time.time() - os.stat(path).st_mtime
+    except OSError:
+        return 0.0
+
+
+class _DigestLocator(_CacheLocator):
+    """Where numba would cache a function, one directory down: ``usvhunt-parts-<digest>``.
+
+    The first process to use a new digest removes the directories of other digests that
+    have not been written to for :data:`STALE_SECONDS` (a process of another version may
+    still be using a recent one).
+    """
+
+    def __init__(self, inner: _CacheLocator) -> None:
+        self._inner = inner
+
+    def ensure_cache_path(self) -> None:
+        path = self.get_cache_path()
+        if not os.path.isdir(path):
+            parent = os.path.dirname(path)
+            for old in os.listdir(parent) if os.path.isdir(parent) else ():
+                stale = os.path.join(parent, old)
+                if old.startswith("usvhunt-parts-") and _age(stale) > STALE_SECONDS:
+                    shutil.rmtree(stale, ignore_errors=True)
+        super().ensure_cache_path()
+
+    def get_cache_path(self) -> str:
+        return os.path.join(self._inner.get_cache_path(), f"usvhunt-parts-{source_digest()[:20]}")
+
+    def get_source_stamp(self) -> Any:
+        return self._inner.get_source_stamp()
+
+    def get_disambiguator(self) -> str:
+        return self._inner.get_disambiguator()
+
+    @classmethod
+    def from_function(cls, py_func: Callable, py_file: str) -> _DigestLocator | None:
+        # numba's own locators, in its order (each checks that its directory is writable)
+        for locator in CompileResultCacheImpl._locator_classes:
+            inner = locator.from_function(py_func, py_file)
+            if inner is not None:
+                return cls(inner)
+        return None
+
+
+class _PartCacheImpl(CompileResultCacheImpl):
+    _locator_classes = (_DigestLocator,)
+
+
+class _PartCache(FunctionCache):
+    """numba's function cache in the :class:`_DigestLocator` directory."""
+
+    _impl_class = _PartCacheImpl
+
+
+def _cacheable(fn: Callable) -> bool:
+    """Whether ``fn`` is defined in a module of this package that :func:`source_digest` covers."""
+    try:
+        path = Path(inspect.getfile(fn)).resolve()
+        rel = path.relative_to(_PACKAGE_DIR).as_posix()
+    except (TypeError, ValueError, OSError):
+        return False  # generated code ("<string>"), or a module outside the package
+    return path.is_file() and rel not in HOST_ONLY
+
+
 def part(
     fn: Callable | None = None, *, key: str = "", inline: bool = False, boundscheck: bool = False
 ) -> Any:
-    """Compile ``fn`` as a kernel part: nopython mode, not cached on disk, stable identity.
+    """Compile ``fn`` as a kernel part: nopython mode, cached on disk, stable identity.
 
     Factories that build several variants of one closure pass a ``key`` naming the variant.
     ``inline=True`` marks the part ``alwaysinline`` for LLVM, whatever its inlining
@@ -112,7 +192,7 @@ def part(
     only a loop whose parts are all inlined. (numba's own ``inline="always"`` gives the
     same speed but triples the compile time of the parallel kernels.) ``boundscheck``
     checks every index (user parts: an index beyond a row raises IndexError, not a read
-    of other memory).
+    of other memory). Only the package's own parts are cached (:class:`_PartCache`).
     """
     if fn is None:
         return lambda f: part(f, key=key, inline=inline, boundscheck=boundscheck)
@@ -127,6 +207,11 @@ def part(
     dispatcher = numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **options)(fn)
     dispatcher.__class__ = PartDispatcher
     dispatcher._python_options = options
+    if _cacheable(fn):
+        try:
+            dispatcher._cache = _PartCache(fn)
+        except RuntimeError:  # pragma: no cover - no writable cache directory: compile
+            pass
     return _stabilise(dispatcher, fn, key)
 
 
