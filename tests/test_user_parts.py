@@ -148,6 +148,21 @@ def user_dir(user_module, tmp_path, monkeypatch):
     return tmp_path
 
 
+def test_closures_composed_with_user_parts_are_not_cached_on_disk(user_dir):
+    # The package's parts are cached under the package's source digest (usvhunt/_jit.py),
+    # which does not cover a user's module: a hunter composed with a user law, and all
+    # that calls it, would outlive an edit of the law.
+    from usvhunt._jit import _PartCache
+    from usvhunt.engine.compose import make_drive, make_hunter, make_invader
+
+    config = usvhunt.load_scenario("mine.toml").kernel_config().compiled
+    builtin = replace(config, law="paper", vessel="paper", invader="harmonic")
+    for make in (make_hunter, make_drive, make_invader):
+        assert isinstance(make(builtin)._cache, _PartCache), make.__name__
+        assert not isinstance(make(config)._cache, _PartCache), make.__name__
+    assert not isinstance(config.law.compiled_velocity._cache, _PartCache)
+
+
 def test_a_file_names_user_parts_and_validates_their_parameters(user_dir):
     sc = usvhunt.load_scenario("mine.toml")
     assert sc.law.params.boost == 2.0 and sc.law.params.k == 0.1

@@ -24,6 +24,7 @@ import inspect
 import os
 import shutil
 import time
+import types as types_mod
 import uuid
 from collections.abc import Callable
 from functools import cache
@@ -38,6 +39,7 @@ from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
+_PACKAGE = __name__.rpartition(".")[0]
 
 # LLVM vectorises a loop over several arrays only after checking at run time that they do
 # not overlap, and gives up beyond 8 such checks; the lane kernel's loop reads and writes
@@ -171,13 +173,33 @@ class _PartCache(FunctionCache):
     _impl_class = _PartCacheImpl
 
 
+def _foreign(fn: Callable) -> bool:
+    """Whether ``fn`` is, or captures, compiled code from outside this package.
+
+    A user's part, and every closure composed with one (a hunter, its kernel), can change
+    with the user's module, which :func:`source_digest` does not cover.
+    """
+    if fn.__module__ != _PACKAGE and not (fn.__module__ or "").startswith(_PACKAGE + "."):
+        return True
+    cells = [c.cell_contents for c in fn.__closure__ or () if c.cell_contents is not None]
+    while cells:
+        value = cells.pop()
+        if isinstance(value, (tuple, list)):
+            cells.extend(value)
+        elif isinstance(value, CPUDispatcher) and getattr(value, "_foreign", True):
+            return True  # a user's part, or a dispatcher that is not a part
+    return False
+
+
 def _cacheable(fn: Callable) -> bool:
-    """Whether ``fn`` is defined in a module of this package that :func:`source_digest` covers."""
+    """Whether ``fn`` is package code in a module that :func:`source_digest` covers."""
+    if _foreign(fn):
+        return False
     try:
         path = Path(inspect.getfile(fn)).resolve()
         rel = path.relative_to(_PACKAGE_DIR).as_posix()
     except (TypeError, ValueError, OSError):
-        return False  # generated code ("<string>"), or a module outside the package
+        return False  # generated code ("<string>")
     return path.is_file() and rel not in HOST_ONLY
 
 
@@ -192,7 +214,8 @@ def part(
     only a loop whose parts are all inlined. (numba's own ``inline="always"`` gives the
     same speed but triples the compile time of the parallel kernels.) ``boundscheck``
     checks every index (user parts: an index beyond a row raises IndexError, not a read
-    of other memory). Only the package's own parts are cached (:class:`_PartCache`).
+    of other memory). Only the package's own parts are cached (:class:`_PartCache`), not a
+    user's part nor a closure that calls one.
     """
     if fn is None:
         return lambda f: part(f, key=key, inline=inline, boundscheck=boundscheck)
@@ -207,12 +230,35 @@ def part(
     dispatcher = numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **options)(fn)
     dispatcher.__class__ = PartDispatcher
     dispatcher._python_options = options
+    dispatcher._foreign = _foreign(fn)
     if _cacheable(fn):
         try:
             dispatcher._cache = _PartCache(fn)
         except RuntimeError:  # pragma: no cover - no writable cache directory: compile
             pass
     return _stabilise(dispatcher, fn, key)
+
+
+def body(fn: Callable, *, key: str) -> Any:
+    """A copy of ``fn`` that numba inlines into the IR of its one caller (``inline="always"``).
+
+    The serial entry points call the per-scenario or per-block loop once, the parallel ones
+    call the same loop as a part from ``prange``. Called as a part from the serial entry
+    point too, LLVM would optimise the loop and emit its machine code twice, in the part's
+    library and again in the entry point's that links it in (measured: 15 % of the lane
+    kernel's compile time; docs/performance.md). Inlined before typing, it is compiled once,
+    as the entry point. (numba's IR inlining of every part, not only this one, compiled
+    slower.) ``key`` names the variant, as for :func:`part`.
+    """
+    copy = types_mod.FunctionType(
+        fn.__code__, fn.__globals__, f"{fn.__name__}_body", fn.__defaults__, fn.__closure__
+    )
+    copy.__qualname__ = f"{fn.__qualname__}_body"
+    copy = _rename(copy, key)
+    dispatcher = numba.njit(
+        inline="always", error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True
+    )(copy)
+    return _stabilise(dispatcher, copy, key)
 
 
 class PartDispatcher(CPUDispatcher):

@@ -197,12 +197,12 @@ scratch = _jit.part(_scratch, inline=True)
 
 
 def make_run_block(config: KernelConfig, block: int):
-    """``run_block(blk, arrays, span, tol, records, stats, status)``: RK4 over one block.
+    """``(run_block, body)``: ``run_block(blk, arrays, span, tol, records, stats, status)``.
 
-    Block ``blk`` holds ``block`` scenarios of the batch (the last one may hold fewer).
-
-    ``block`` is a build-time constant: with 1, LLVM sees loops of one lane and compiles
-    them as the scalar code they are (a third of the compile time of a vectorised block).
+    RK4 over block ``blk`` of ``block`` scenarios of the batch (the last one may hold
+    fewer); ``block`` is a build-time constant. ``run_block`` is the part the parallel
+    entry point calls, ``body`` the same function for the serial one to inline
+    (:func:`usvhunt._jit.body`).
     """
     rates = make_block_rates(config)
     fix = config.option("sensing").functions[1]
@@ -308,7 +308,8 @@ def make_run_block(config: KernelConfig, block: int):
         _jit.keep_alive(own)
         _jit.keep_alive(rows)
 
-    return _jit.part(run_block, key=f"{config.key}-block{block}"), rates
+    key = f"{config.key}-block{block}"
+    return _jit.part(run_block, key=key), _jit.body(run_block, key=key)
 
 
 @_jit.part(inline=True)
@@ -328,12 +329,12 @@ def make_entry_points(config: KernelConfig, block: int):
 
     Unchecked, as those of :func:`.rk4.make_entry_points`.
     """
-    run_block, _ = make_run_block(config, block)
+    run_block, block_body = make_run_block(config, block)
     key, cache = f"{config.key}-block{block}", config.builtin
 
     def serial(arrays, span, tol, records, stats, status):
         for blk in range((arrays.hunters.shape[0] + block - 1) // block):
-            run_block(blk, arrays, span, tol, records, stats, status)
+            block_body(blk, arrays, span, tol, records, stats, status)  # inlined: _jit.body
 
     def parallel(arrays, span, tol, records, stats, status):
         for blk in numba.prange((arrays.hunters.shape[0] + block - 1) // block):

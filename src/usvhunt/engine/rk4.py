@@ -151,11 +151,12 @@ def make_entry_points(config: KernelConfig):
                 break
         _jit.keep_alive(own)
 
+    one_body = _jit.body(run_one, key=key)
     run_one = _jit.part(run_one, key=key)
 
     def serial(arrays, span, tol, records, stats, status):
         for b in range(arrays.hunters.shape[0]):
-            run_one(b, arrays, span, tol, records, stats, status)
+            one_body(b, arrays, span, tol, records, stats, status)  # inlined: _jit.body
 
     def parallel(arrays, span, tol, records, stats, status):
         for b in numba.prange(arrays.hunters.shape[0]):
