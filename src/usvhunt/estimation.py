@@ -108,7 +108,8 @@ def _axis(est, o, delta, z, q, r):
     # predict
     x, v = est[o] + delta * est[o + 1], est[o + 1]
     p00, p01, p11 = est[o + 2], est[o + 3], est[o + 4]
-    p00 = p00 + 2.0 * delta * p01 + delta * delta * p11 + q * delta**3 / 3.0
+    # delta³ as a product: the same bits as delta**3, without compiling numba's integer power
+    p00 = p00 + 2.0 * delta * p01 + delta * delta * p11 + q * (delta * delta * delta) / 3.0
     p01 = p01 + delta * p11 + 0.5 * q * delta * delta
     p11 = p11 + q * delta
     # update with the fix z

@@ -149,7 +149,9 @@ class Kernel(NamedTuple):
     :class:`~usvhunt.layout.Records`, ``stats`` (B, 6) and ``status`` (B, 6, int64)
     accumulators. ``deriv(t, arrays, b, rates)`` is the right-hand side of scenario b at its
     current state, into a :class:`~usvhunt.layout.Rates` (for solve_ivp and tests); it
-    returns whether an input is saturated.
+    returns whether an input is saturated. Each is a :class:`~usvhunt.engine.validate.Checked`
+    call: the shapes of its arguments are checked, then the compiled function runs
+    (``.compiled``, for a caller that has checked its own buffers).
     """
 
     config: KernelConfig
