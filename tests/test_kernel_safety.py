@@ -291,12 +291,16 @@ KERNEL_CASES = [
 @pytest.mark.parametrize("entry", ["run_serial", "run_parallel", "run_lanes_serial"])
 @pytest.mark.parametrize("name, axis, delta", KERNEL_CASES)
 def test_kernel_entry_points_refuse_buffers_that_do_not_fit(name, axis, delta, entry):
-    # (run_lanes_parallel is built by lanes.make_entry_points beside run_lanes_serial,
-    # with the same check.)
-    run = getattr(build_kernel(CONFIG), entry)
-    args = kernel_args(BASE, 20, 7)
-    call(run, args)  # the sizes above fit
-    assert np.isfinite(args["rec_hunters"]).all()
+    # Every entry point is behind the same checks (engine/validate.py; run_lanes_parallel
+    # too): the sizes that fit run on the serial kernel, and each entry point refuses the
+    # ones that do not before its compiled code runs (so this compiles no other kernel).
+    kernel = build_kernel(CONFIG)
+    run = getattr(kernel, entry)
+    assert run.check is kernel.run_serial.check is kernel.run_lanes_parallel.check
+    if entry == "run_serial":
+        args = kernel_args(BASE, 20, 7)
+        call(run, args)  # the sizes above fit
+        assert np.isfinite(args["rec_hunters"]).all()
     args = kernel_args(BASE, 20, 7)
     args[name] = resized(args[name], axis, delta)
     with pytest.raises(ConfigError, match="kernel: "):
