@@ -331,13 +331,13 @@ class BatchCore:
             np.full((1, b, n, rec[2]), np.nan),
         )  # fmt: skip
         # The kernel is called once per step with buffers that are all made here: their
-        # shapes are checked once, with the spans the step and the reset calls use, and
-        # the calls go to the compiled entry point (its checks cost a fifth of a single
-        # environment's step).
-        k = self.options.substeps
-        tol = self.stepper.tol
-        entry.check(self.arrays, Span(0, k, sc.dt, 0, k, k, 0), tol, self._rec_step, self.stats,
-                    self.status)  # fmt: skip
+        # shapes are checked once, with the spans of the last step of an episode (the one
+        # that reads the most noise draws) and of a reset, and the calls go to the compiled
+        # entry point (its checks would cost a tenth of a single environment's step).
+        k = min(self.options.substeps, sc.n_steps)
+        c, tol = sc.n_steps - k, self.stepper.tol
+        entry.check(self.arrays, Span(c, k, sc.dt, c, k, c + k, 0), tol, self._rec_step,
+                    self.stats, self.status)  # fmt: skip
         entry.check(self.arrays, Span(0, 0, sc.dt, 0, 1, 0, 1), tol, self._rec_reset, self.stats,
                     self.status)  # fmt: skip
         self._run = entry.compiled
