@@ -32,7 +32,7 @@ EXIT_USAGE, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 2, 3, 130, 141
 #: depending on load; bench compiles four kernels of one configuration, 20-76 s; vessel
 #: compiles a hull's small force functions for Python calls, ~1 s).
 COMPILE_ESTIMATE = {
-    "bench": "~20-80 s", "vessel": "~1 s", "default": "~10-20 s per kernel configuration",
+    "bench": "~15-40 s", "vessel": "~1 s", "default": "~8-15 s per kernel configuration",
 }  # fmt: skip
 
 
