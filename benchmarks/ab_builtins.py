@@ -4,10 +4,11 @@
     mv /tmp/old/src/usvhunt /tmp/old/usvhunt_old
     python benchmarks/ab_builtins.py /tmp/old
 
-Runs each built-in (with its own gains, and with ``tuned`` gains where that differs) in
-both versions, in one process, and prints per scenario whether the recorded trajectories
-(hunters, invader, signals) are bit-identical, the largest difference if not, and every
-metric whose value differs. Exits 1 if any trajectory differs.
+Runs each built-in (with its own gains, with ``tuned`` gains where that differs, and with
+kinematic hunters where the scenario allows them: no limits, no current) in both versions,
+in one process, and prints per scenario whether the recorded trajectories (hunters,
+invader, signals) are bit-identical, the largest difference if not, and every metric whose
+value differs. Exits 1 if any trajectory differs.
 """
 
 from __future__ import annotations
@@ -15,17 +16,21 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from dataclasses import replace
 
 import numpy as np
 
 
-def _runs(pkg: str, name: str, gains: str | None):
-    scenario_mod = importlib.import_module(f"{pkg}.scenario")
-    simulation = importlib.import_module(f"{pkg}.simulation")
-    sc = scenario_mod.get_scenario(name)
+def _scenario(pkg: str, name: str, gains: str | None, model: str):
+    sc = importlib.import_module(f"{pkg}.scenario").get_scenario(name)
     if gains is not None:
         sc = sc.with_gains(gains)
-    return simulation.simulate(sc)
+    return replace(sc, hunter_model=model) if model != "dynamic" else sc
+
+
+def _runs(pkg: str, name: str, gains: str | None, model: str = "dynamic"):
+    simulation = importlib.import_module(f"{pkg}.simulation")
+    return simulation.simulate(_scenario(pkg, name, gains, model))
 
 
 def main() -> int:
@@ -33,15 +38,24 @@ def main() -> int:
     parser.add_argument("old_dir", help="directory holding the package copy `usvhunt_old`")
     args = parser.parse_args()
     sys.path.insert(0, args.old_dir)
+    from usvhunt.errors import ConfigError
     from usvhunt.scenario import BUILTINS
 
     differing = 0
     for name, sc in BUILTINS.items():
-        variants = [None] if sc.gains_label == "tuned" else [None, "tuned"]
-        for gains in variants:
-            old = _runs("usvhunt_old", name, gains)
-            new = _runs("usvhunt", name, gains)
+        variants = [(None, "dynamic")]
+        if sc.gains_label != "tuned":
+            variants.append(("tuned", "dynamic"))
+        try:
+            _scenario("usvhunt", name, None, "kinematic")
+            variants.append((None, "kinematic"))
+        except ConfigError:
+            pass  # limits or a current: no kinematic variant
+        for gains, model in variants:
+            old = _runs("usvhunt_old", name, gains, model)
+            new = _runs("usvhunt", name, gains, model)
             label = name if gains is None else f"{name} --gains {gains}"
+            label += " (kinematic)" if model == "kinematic" else ""
             same = True
             worst = 0.0
             for field in ("time", "hunters", "invader", "signals"):

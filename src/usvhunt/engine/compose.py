@@ -132,29 +132,9 @@ def make_hunter(config: KernelConfig):
     # With perfect sensing the believed invader is the invader: the errors then take the
     # very values the law took, so LLVM computes the range and bearing once for both.
     truth = config.sensing == "truth"
-
-    if config.hunter_model == "kinematic":
-
-        def hunter(
-            t, i, x, y, psi, u, v, r, z_u, z_psi, vgx, vgy, c, s, target, px, py, current,
-            l_d, alpha_d0, alpha_rate, others, ground, lawp, gains, vessel, nominal, dist,
-            inputs, env,
-        ):  # fmt: skip
-            a_d = alpha_d0 + alpha_rate * t
-            # An ideal hunter has no velocity of its own to feed the law's derivative.
-            vdx, vdy, _, _ = law(t, i, x, y, 0.0, 0.0, target, l_d, a_d, alpha_rate, others, lawp)
-            ex, ey = (target[0], target[1]) if truth else (px, py)
-            e_l, e_a = errors(i, x, y, ex, ey, l_d, a_d, others, lawp)
-            vdx, vdy = filt(i, others, ground, vdx, vdy, env)
-            course = atan2(vdy, vdx)
-            # An ideal hunter also points along its motion: first-order alignment, 0.1 s.
-            turn = KINEMATIC_TURN_RATE * wrap_angle(course - psi)
-            rates = (vdx, vdy, turn, 0.0, 0.0, 0.0, 0.0, 0.0)
-            return rates, (e_l, e_a, math.hypot(vdx, vdy), 0.0, course, 0.0, 0.0), False
-
-        return _jit.part(hunter, key=config.key, inline=True)
-
-    drive = make_drive(config)
+    # Build-time: numba prunes the branch of the other hunter model.
+    kinematic = config.hunter_model == "kinematic"
+    drive = None if kinematic else make_drive(config)
 
     def hunter(
         t, i, x, y, psi, u, v, r, z_u, z_psi, vgx, vgy, c, s, target, px, py, current,
@@ -162,11 +142,19 @@ def make_hunter(config: KernelConfig):
         inputs, env,
     ):  # fmt: skip
         a_d = alpha_d0 + alpha_rate * t
-        vdx, vdy, adx, ady = law(t, i, x, y, vgx, vgy, target, l_d, a_d, alpha_rate, others, lawp)
+        # An ideal hunter has no velocity of its own to feed the law's derivative.
+        vx, vy = (0.0, 0.0) if kinematic else (vgx, vgy)
+        vdx, vdy, adx, ady = law(t, i, x, y, vx, vy, target, l_d, a_d, alpha_rate, others, lawp)
         # The law's errors (eq. (9) by default), against the true invader.
         ex, ey = (target[0], target[1]) if truth else (px, py)
         e_l, e_a = errors(i, x, y, ex, ey, l_d, a_d, others, lawp)
         vdx, vdy = filt(i, others, ground, vdx, vdy, env)
+        if kinematic:
+            course = atan2(vdy, vdx)
+            # An ideal hunter also points along its motion: first-order alignment, 0.1 s.
+            turn = KINEMATIC_TURN_RATE * wrap_angle(course - psi)
+            rates = (vdx, vdy, turn, 0.0, 0.0, 0.0, 0.0, 0.0)
+            return rates, (e_l, e_a, math.hypot(vdx, vdy), 0.0, course, 0.0, 0.0), False
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated = drive(
             psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, current, gains, vessel,
             nominal, inputs, i, env,
