@@ -46,6 +46,8 @@ from usvhunt.parts import Choice
 from usvhunt.scenario import scenario_from_dict, scenario_to_dict
 from usvhunt.simulation import law_row
 
+from ._law_calls import others_of, states_at
+
 TWO_PI = 2.0 * math.pi
 MASK = (1 << 64) - 1
 GAINS = usvhunt.Gains(k=0.1)
@@ -62,17 +64,6 @@ def splitmix_reference(state: int) -> int:
 def row_for(n: int, **params) -> np.ndarray:
     """The law's kernel row for N hunters, as the engine builds it (memory zeroed)."""
     return law_row(Choice("law", DISTRIBUTED_LAW, DistributedLawParams(**params)), GAINS, n)
-
-
-def others_of(states: np.ndarray) -> np.ndarray:
-    """(8, N) Fortran-ordered, as the per-scenario kernel passes ``hs.T``."""
-    return np.asfortranarray(states.T)
-
-
-def states_at(xy: np.ndarray) -> np.ndarray:
-    s = np.zeros((len(xy), 8))
-    s[:, :2] = xy
-    return s
 
 
 def received(p: np.ndarray, n: int, i: int, j: int) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from functools import partial
 
 import numpy as np
 import pytest
@@ -32,22 +33,11 @@ from usvhunt.parts import Choice
 from usvhunt.scenario import random_ring
 from usvhunt.standoff_law import ring_errors, ring_settling_time
 
+from ._law_calls import call_law, states_at
+
 TWO_PI = 2.0 * math.pi
-
-
-def law(i, states, target, l_d, p, alpha_rate=0.0, vx=0.0, vy=0.0, alpha_d=0.0):
-    """The compiled law for hunter i; ``states`` (N, 8) as the kernels hold them."""
-    others = np.asfortranarray(states.T)
-    x, y = states[i, 0], states[i, 1]
-    return fixed_time_velocity(
-        0.0, i, x, y, vx, vy, tuple(target), l_d, alpha_d, alpha_rate, others, np.asarray(p)
-    )
-
-
-def states_at(xy):
-    s = np.zeros((len(xy), 8))
-    s[:, :2] = xy
-    return s
+#: The compiled law for hunter i; ``states`` (N, 8) as the kernels hold them.
+law = partial(call_law, fixed_time_velocity)
 
 
 def sig(s, a):

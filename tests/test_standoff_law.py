@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from functools import partial
 
 import numpy as np
 import pytest
@@ -35,23 +36,11 @@ from usvhunt.standoff_law import (
     standoff_velocity,
 )
 
+from ._law_calls import call_law, states_at
+
 TWO_PI = 2.0 * math.pi
-
-
-def law(i, states, target, l_d, p, alpha_rate=0.0, vx=0.0, vy=0.0, alpha_d=0.0):
-    """The compiled law for hunter i; ``states`` (N, 8) as the kernels hold them."""
-    others = np.asfortranarray(states.T)
-    x, y = states[i, 0], states[i, 1]
-    return standoff_velocity(
-        0.0, i, x, y, vx, vy, tuple(target), l_d, alpha_d, alpha_rate, others, np.asarray(p)
-    )
-
-
-def states_at(xy: np.ndarray) -> np.ndarray:
-    """(N, 8) states at positions ``xy`` (N, 2), at rest."""
-    s = np.zeros((len(xy), 8))
-    s[:, :2] = xy
-    return s
+#: The compiled law for hunter i; ``states`` (N, 8) as the kernels hold them.
+law = partial(call_law, standoff_velocity)
 
 
 def polar(xy: np.ndarray, target) -> tuple[np.ndarray, np.ndarray]:
