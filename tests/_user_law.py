@@ -2,7 +2,34 @@
 
 The paper's law with its gain multiplied by ``boost`` (``boost = 1`` is the paper's law
 with ``k`` from the parameters); ``other`` is a second part with the same function.
+:func:`user_module` writes such a text as a module outside the package and imports it.
 """
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from types import ModuleType
+
+
+@contextmanager
+def user_module(directory: Path, name: str, source: str) -> Iterator[ModuleType]:
+    """``source`` as the module ``name`` in ``directory``, importable and imported inside.
+
+    On leaving, the directory leaves ``sys.path`` and the module ``sys.modules`` (a module
+    imported anew holds new part objects, whose kernels compile anew).
+    """
+    (directory / f"{name}.py").write_text(source, encoding="utf-8")
+    sys.path.insert(0, str(directory))
+    try:
+        yield importlib.import_module(name)
+    finally:
+        sys.path.remove(str(directory))
+        sys.modules.pop(name, None)
+
 
 BOOSTED_LAW = """
 from dataclasses import dataclass

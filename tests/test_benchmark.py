@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 
 import numpy as np
 import pandas as pd
@@ -18,7 +17,7 @@ from usvhunt.scenario import BUILTINS, preset_gains
 from usvhunt.sweep import wilson_interval
 from usvhunt.vessel import VesselParams
 
-from ._user_law import BOOSTED_LAW
+from ._user_law import BOOSTED_LAW, user_module
 
 # --- the leaderboard's definitions, on frames made by hand (no simulation) --------------
 
@@ -118,12 +117,8 @@ def test_a_spec_refuses_unknown_names_and_duplicates():
 
 @pytest.fixture(scope="module")
 def user_law(tmp_path_factory):
-    where = tmp_path_factory.mktemp("user")
-    (where / "bench_user_laws.py").write_text(BOOSTED_LAW, encoding="utf-8")
-    sys.path.insert(0, str(where))
-    yield "bench_user_laws:law"
-    sys.path.remove(str(where))
-    sys.modules.pop("bench_user_laws", None)
+    with user_module(tmp_path_factory.mktemp("user"), "bench_user_laws", BOOSTED_LAW):
+        yield "bench_user_laws:law"
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,6 @@ memory carries over a run cut into pieces (parts.HuntingLaw, ``sample`` and ``me
 
 from __future__ import annotations
 
-import sys
 import textwrap
 from dataclasses import replace
 
@@ -15,6 +14,8 @@ from usvhunt.engine import KernelConfig
 from usvhunt.errors import ConfigError
 from usvhunt.parts import Choice, HuntingLaw
 from usvhunt.simulation import run_batch, scenario_arrays, stack_arrays
+
+from ._user_law import user_module
 
 # The paper's law on positions held from the last sample, taken every ``every`` steps:
 # sampled-data guidance. Memory: [step + 1 of the last sample call, calls, x_j, y_j ...].
@@ -63,14 +64,8 @@ MODULE = textwrap.dedent(
 
 @pytest.fixture(scope="module")
 def held(tmp_path_factory):
-    where = tmp_path_factory.mktemp("memory")
-    (where / "memory_law_mod.py").write_text(MODULE, encoding="utf-8")
-    sys.path.insert(0, str(where))
-    import memory_law_mod
-
-    yield memory_law_mod
-    sys.path.remove(str(where))
-    sys.modules.pop("memory_law_mod", None)
+    with user_module(tmp_path_factory.mktemp("memory"), "memory_law_mod", MODULE) as mod:
+        yield mod
 
 
 def _scenario(mod, every=10.0):

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import textwrap
 from dataclasses import replace
 
@@ -19,6 +18,7 @@ from usvhunt.errors import ConfigError, SimulationDiverged
 from usvhunt.parts import Choice, resolve
 
 from ._user_law import BOOSTED_LAW
+from ._user_law import user_module as written_module
 
 MODULE = BOOSTED_LAW + textwrap.dedent(
     """
@@ -132,11 +132,8 @@ def user_module(tmp_path_factory):
     """The user module, written outside the package and imported once for this file (a
     module imported anew holds new part objects, whose kernels compile anew)."""
     where = tmp_path_factory.mktemp("user")
-    (where / "user_parts_mod.py").write_text(MODULE, encoding="utf-8")
-    sys.path.insert(0, str(where))
-    yield where
-    sys.path.remove(str(where))
-    sys.modules.pop("user_parts_mod", None)
+    with written_module(where, "user_parts_mod", MODULE):
+        yield where
 
 
 @pytest.fixture
