@@ -84,15 +84,15 @@ def test_only_the_packages_own_parts_are_cached_and_under_the_source_digest():
     from usvhunt.engine.lanes import lane_row
     from usvhunt.engine.observe import observe
 
-    assert isinstance(observe._cache, _jit._PartCache)
-    assert observe._cache.cache_path.endswith(f"usvhunt-parts-{_jit.source_digest()[:20]}")
+    assert isinstance(observe.disk_cache(), _jit._PartCache)
+    assert observe.disk_cache().cache_path.endswith(f"usvhunt-parts-{_jit.source_digest()[:20]}")
 
     def outside(x):
         return x + 1.0
 
     # A user's function (here a test's) and generated code are not cached on disk.
-    assert not isinstance(_jit.part(outside)._cache, _jit._PartCache)
-    assert not isinstance(lane_row(3)._cache, _jit._PartCache)
+    assert not isinstance(_jit.part(outside).disk_cache(), _jit._PartCache)
+    assert not isinstance(lane_row(3).disk_cache(), _jit._PartCache)
 
 
 def test_kernels_are_memoised_per_configuration():

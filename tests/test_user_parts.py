@@ -155,9 +155,9 @@ def test_closures_composed_with_user_parts_are_not_cached_on_disk(user_dir):
     config = usvhunt.load_scenario("mine.toml").kernel_config().compiled
     builtin = replace(config, law="paper", vessel="paper", invader="harmonic")
     for make in (make_hunter, make_drive, make_invader):
-        assert isinstance(make(builtin)._cache, _PartCache), make.__name__
-        assert not isinstance(make(config)._cache, _PartCache), make.__name__
-    assert not isinstance(config.law.compiled_velocity._cache, _PartCache)
+        assert isinstance(make(builtin).disk_cache(), _PartCache), make.__name__
+        assert not isinstance(make(config).disk_cache(), _PartCache), make.__name__
+    assert not isinstance(config.law.compiled_velocity.disk_cache(), _PartCache)
 
 
 def test_a_file_names_user_parts_and_validates_their_parameters(user_dir):

@@ -231,11 +231,7 @@ def part(
     dispatcher.__class__ = PartDispatcher
     dispatcher._python_options = options
     dispatcher._foreign = _foreign(fn)
-    if _cacheable(fn):
-        try:
-            dispatcher._cache = _PartCache(fn)
-        except RuntimeError:  # pragma: no cover - no writable cache directory: compile
-            pass
+    dispatcher._cache_pending = True  # the disk cache is set up at the first compile
     return _stabilise(dispatcher, fn, key)
 
 
@@ -268,6 +264,24 @@ class PartDispatcher(CPUDispatcher):
     goes to a twin compiled from the same function with the usual wrappers, made on the
     first such call: the same code, so the same results.
     """
+
+    def disk_cache(self) -> Any:
+        """The part's disk cache: a :class:`_PartCache`, or numba's null cache (not cached).
+
+        Set up on first use, not at import: finding a module's file and the cache directory
+        for each of the package's parts took 40 ms of every start.
+        """
+        if self.__dict__.pop("_cache_pending", False) and _cacheable(self.py_func):
+            try:
+                self._cache = _PartCache(self.py_func)
+            except RuntimeError:  # pragma: no cover - no writable cache directory: compile
+                pass
+        return self._cache
+
+    def compile(self, sig: Any) -> Any:
+        """Compile as numba does, once :meth:`disk_cache` is set up (loading from it if it can)."""
+        self.disk_cache()
+        return super().compile(sig)
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         twin = self.__dict__.get("_python_twin")
