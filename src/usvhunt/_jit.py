@@ -479,7 +479,7 @@ def kernel(fn: Callable, *, key: str, parallel: bool = False, cache: bool = True
 
 
 @intrinsic
-def borrow(typingctx, array):
+def borrow(typingctx, value):
     """The same array without its reference count: a view whose memory-info pointer is null.
 
     numba counts references to an array with atomic increments and decrements at every
@@ -488,16 +488,35 @@ def borrow(typingctx, array):
     parallel kernel all threads hit the same counter). A borrowed array is only valid
     while its owner is alive: the kernels borrow the arrays they were passed, and scratch
     arrays that they keep alive with :func:`keep_alive`.
+
+    ``value`` may also be a tuple or NamedTuple of arrays (a
+    :class:`~usvhunt.layout.KernelArrays`, a kernel's scratch): the same tuple with every
+    member borrowed, so that a bundle is borrowed whole, whatever its fields.
     """
-    if not isinstance(array, types.Array):
-        return None
+    if isinstance(value, types.Array):
 
-    def codegen(context, builder, signature, args):
-        out = context.make_array(array)(context, builder, value=args[0])
-        out.meminfo = cgutils.get_null_value(out.meminfo.type)
-        return out._getvalue()
+        def codegen(context, builder, signature, args):
+            return _borrowed(context, builder, value, args[0])
 
-    return array(array), codegen
+        return value(value), codegen
+    if isinstance(value, types.BaseTuple) and all(isinstance(t, types.Array) for t in value):
+
+        def codegen_tuple(context, builder, signature, args):
+            out = args[0]
+            for k, member in enumerate(value):
+                item = _borrowed(context, builder, member, builder.extract_value(out, k))
+                out = builder.insert_value(out, item, k)
+            return out
+
+        return value(value), codegen_tuple
+    return None
+
+
+def _borrowed(context: Any, builder: Any, array: Any, value: Any) -> Any:
+    """The LLVM value of ``array`` (a numba Array type) ``value`` with a null memory-info."""
+    out = context.make_array(array)(context, builder, value=value)
+    out.meminfo = cgutils.get_null_value(out.meminfo.type)
+    return out._getvalue()
 
 
 @part

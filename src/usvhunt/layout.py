@@ -153,3 +153,17 @@ N_STATS, N_STATUS, N_TOL, N_SLOT, N_NOMINAL = (
 )  # fmt: skip
 #: Columns of the external ``inputs`` per hunter (τ1, τ3 or u_ref, ψ_ref).
 N_INPUTS = 2
+
+#: Indices of the :data:`STATE` components that the kernels read by name.
+STATE_X, STATE_Y, STATE_PSI, STATE_U, STATE_V = (
+    STATE.index(c) for c in ("x", "y", "psi", "u", "v")
+)  # fmt: skip
+#: What the hunters believe of the invader at one evaluation (the truth, or the sensing
+#: option's estimate): position [m], velocity [m/s], acceleration [m/s²], earth frame.
+TARGET = ("x", "y", "vx", "vy", "ax", "ay")
+#: The current at one evaluation: velocity [m/s] and its rate [m/s²], earth frame.
+FLOW = ("cx", "cy", "cax", "cay")
+#: Each hunter's velocity over ground [m/s] and the cosine and sine of its heading, at one
+#: evaluation (:func:`usvhunt.engine.compose.ground_velocity`; :attr:`Rates.ground`).
+GROUND = ("vx", "vy", "cos_psi", "sin_psi")
+N_TARGET, N_FLOW, N_GROUND = len(TARGET), len(FLOW), len(GROUND)

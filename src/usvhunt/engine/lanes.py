@@ -22,13 +22,20 @@ import numpy as np
 from .. import _jit
 from ..layout import (
     N_ENV,
+    N_FLOW,
     N_GAINS,
+    N_GROUND,
     N_INVADER_SIGNALS,
     N_NOMINAL,
     N_SIGNALS,
     N_SLOT,
     N_STATE,
-    KernelArrays,
+    N_TARGET,
+    STATE_PSI,
+    STATE_U,
+    STATE_V,
+    STATE_X,
+    STATE_Y,
 )
 from .compose import ground_velocity, make_hunter, make_invader
 from .config import KernelConfig
@@ -37,24 +44,28 @@ from .observe import gather, observe_lanes, path_lanes, record, record_row
 from .screen import OK, check_exact, screen_lanes
 
 #: Scenarios per block: a block's working set (≈ 2 kB per scenario with 3 hunters) stays in
-#: the L2 cache, and blocks are what threads share out. LLVM guards the vectorised loop
-#: with run-time checks that its arrays do not overlap and runs it only for trip counts
-#: that repay them: with 64 lanes the scalar fallback ran (measured: 0.9e6 vehicle-steps/s,
-#: no faster than the per-scenario kernel), with 128 the vector loop (3.5e6), with 256
-#: 3.2e6 (docs/performance.md).
+#: the L2 cache, and blocks are what threads share out. LLVM vectorises the loop over lanes
+#: only for trip counts that repay its run-time overlap checks: 128 is the size that does
+#: (the block sizes measured: docs/performance.md, "Lane block size").
 LANES = 128
-#: Rows of the per-lane scratch ``ws``: the believed invader (6) and the current (4).
-_WS = 10
+#: Rows of the per-lane scratch ``seen``: what the hunters believe of the invader
+#: (:data:`~usvhunt.layout.TARGET`), then the current (:data:`~usvhunt.layout.FLOW`).
+_SEEN_TARGET, _SEEN_FLOW = 0, N_TARGET
+N_SEEN = N_TARGET + N_FLOW
 
 
 def make_block_rates(config: KernelConfig):
     """The right-hand side of a block of lanes, for ``config``.
 
-    ``rates(t, b0, xs, ps, ipar, nominal, env, estimate, dist, inputs, *soa, ks, qs, sg,
-    io)``: hunters ``xs`` (8, N, L) and
-    invaders ``ps`` (L, n_p) of scenarios b0 … b0 + L − 1 → hunter rates ``ks`` (8, N, L),
-    signals and saturation flags ``sg`` (8, N, L), invader rates ``qs`` (L, n_p) and
-    signals ``io`` (L, 7). ``soa`` holds the block's parameter rows across lanes.
+    ``rates(t, b0, xs, ps, ipar, nominal, env, estimate, dist, inputs, *scratch, ks, qs,
+    signals, io)``: hunters ``xs`` (8, N, L) and invaders ``ps`` (L, n_p) of scenarios b0 …
+    b0 + L − 1 → hunter rates ``ks`` (8, N, L), :data:`~usvhunt.layout.SIGNALS` and the
+    saturation flag ``signals`` (8, N, L), invader rates ``qs`` (L, n_p) and signals ``io``
+    (L, 7). ``ipar`` … ``inputs`` are the batch's rows (B, …) of
+    :class:`~usvhunt.layout.KernelArrays`; ``scratch`` is :func:`scratch`'s tuple: ``seen``
+    (10, L, rows :data:`N_SEEN`), ``ground`` (4, N, L, :data:`~usvhunt.layout.GROUND`),
+    ``slots`` (3, N, L) and the block's parameter rows across lanes, ``law_rows``,
+    ``gains_rows``, ``vessel_rows``, ``nominal_rows``, ``env_rows`` (W, L).
     """
     invader = make_invader(config)
     hunter = make_hunter(config)
@@ -65,59 +76,86 @@ def make_block_rates(config: KernelConfig):
     law_row = lane_row(law.min_params if law.builtin and law.sample is None else 0)
     vessel_row = lane_row(config.vessel.min_params if config.vessel.builtin else 0)
     gains_row, nominal_row, env_row = lane_row(N_GAINS), lane_row(N_NOMINAL), lane_row(N_ENV)
+    target_of, flow_of = lane_row(N_TARGET, _SEEN_TARGET), lane_row(N_FLOW, _SEEN_FLOW)
+    put_target, put_flow = lane_put(N_TARGET, _SEEN_TARGET), lane_put(N_FLOW, _SEEN_FLOW)
+    state_of, ground_of, slot_of = lane_col(N_STATE), lane_col(N_GROUND), lane_col(N_SLOT)
+    put_ground = lane_col_put(N_GROUND)
 
     def rates(
-        t, b0, xs, ps, ipar, nominal, env, estimate, dist, inputs, ws, gv, ss, lp, gs, vs, ns,
-        es, ks, qs, sg, io,
+        t, b0, xs, ps, ipar, nominal, env, estimate, dist, inputs, seen, ground, slots,
+        law_rows, gains_rows, vessel_rows, nominal_rows, env_rows, ks, qs, signals, io,
     ):  # fmt: skip
         n, n_lanes = xs.shape[1], xs.shape[2]
         for lane in range(n_lanes):  # the invader once per scenario
             b = b0 + lane
-            target, cur = invader(
+            target, flow = invader(
                 t, ps[lane], xs[:, :, lane], ipar[b], nominal[b], env[b], estimate[b], qs[lane],
                 io[lane],
             )  # fmt: skip
-            ws[0, lane], ws[1, lane], ws[2, lane] = target[0], target[1], target[2]
-            ws[3, lane], ws[4, lane], ws[5, lane] = target[3], target[4], target[5]
-            ws[6, lane], ws[7, lane], ws[8, lane], ws[9, lane] = cur[0], cur[1], cur[2], cur[3]
+            put_target(seen, lane, target)
+            put_flow(seen, lane, flow)
         for i in range(n):  # every hunter's ground velocity first: the safety filter reads them
             for lane in range(n_lanes):
-                gv[0, i, lane], gv[1, i, lane], gv[2, i, lane], gv[3, i, lane] = ground_velocity(
-                    xs[2, i, lane], xs[3, i, lane], xs[4, i, lane], ws[6, lane], ws[7, lane]
-                )
+                cx, cy, _, _ = flow_of(seen, lane)
+                psi, u, v = xs[STATE_PSI, i, lane], xs[STATE_U, i, lane], xs[STATE_V, i, lane]
+                put_ground(ground, i, lane, ground_velocity(psi, u, v, cx, cy))
         for i in range(n):
             for lane in range(n_lanes):  # the vectorised loop
                 b = b0 + lane
                 rate, sig, saturated = hunter(
-                    t, i, xs[0, i, lane], xs[1, i, lane], xs[2, i, lane], xs[3, i, lane],
-                    xs[4, i, lane], xs[5, i, lane], xs[6, i, lane], xs[7, i, lane],
-                    gv[0, i, lane], gv[1, i, lane], gv[2, i, lane], gv[3, i, lane],
-                    (ws[0, lane], ws[1, lane], ws[2, lane], ws[3, lane], ws[4, lane],
-                     ws[5, lane]),
-                    ps[lane, 0], ps[lane, 1], (ws[6, lane], ws[7, lane], ws[8, lane], ws[9, lane]),
-                    ss[0, i, lane], ss[1, i, lane], ss[2, i, lane], xs[:, :, lane],
-                    gv[:, :, lane], law_row(lp, lane), gains_row(gs, lane),
-                    vessel_row(vs, lane), nominal_row(ns, lane), dist[b], inputs[b],
-                    env_row(es, lane),
+                    t, i, *state_of(xs, i, lane), *ground_of(ground, i, lane),
+                    target_of(seen, lane), ps[lane, STATE_X], ps[lane, STATE_Y],
+                    flow_of(seen, lane), *slot_of(slots, i, lane), xs[:, :, lane],
+                    ground[:, :, lane], law_row(law_rows, lane), gains_row(gains_rows, lane),
+                    vessel_row(vessel_rows, lane), nominal_row(nominal_rows, lane), dist[b],
+                    inputs[b], env_row(env_rows, lane),
                 )  # fmt: skip
-                _store(ks, sg, i, lane, rate, sig, saturated)
+                _store(ks, signals, i, lane, rate, sig, saturated)
 
     return _jit.part(rates, key=config.key)
 
 
-@cache
-def lane_row(width: int):
-    """A compiled ``row(a, lane)``: column ``lane`` of ``a`` (W, L) as ``width`` scalars.
+def _generated(name: str, source: str, key: str):
+    """Compile the generated ``source`` defining ``name`` as an inlined part."""
+    namespace = {"__name__": __name__}
+    exec(source, namespace)  # generated: one load or store per component
+    return _jit.part(namespace[name], key=key, inline=True)
 
-    The tuple is what the vectoriser takes; ``width`` 0 (a user part's row, whose width the
-    kernel does not know) gives a strided 1-D view instead.
+
+@cache
+def lane_row(width: int, start: int = 0):
+    """A compiled ``row(a, lane)``: ``a[start : start + width, lane]`` as ``width`` scalars.
+
+    ``a`` is (W, L). The tuple is what the vectoriser takes; ``width`` 0 (a user part's
+    row, whose width the kernel does not know) gives a strided 1-D view of the whole column.
     """
     if width == 0:
         return _lane_view
-    items = ", ".join(f"a[{k}, lane]" for k in range(width))
-    namespace = {"__name__": __name__}
-    exec(f"def row(a, lane):\n    return ({items},)\n", namespace)  # generated: W loads
-    return _jit.part(namespace["row"], key=f"width{width}", inline=True)
+    items = ", ".join(f"a[{start + k}, lane]" for k in range(width))
+    return _generated(
+        "row", f"def row(a, lane):\n    return ({items},)\n", f"width{width}at{start}"
+    )
+
+
+@cache
+def lane_put(width: int, start: int = 0):
+    """A compiled ``put(a, lane, values)``: ``a[start + k, lane] = values[k]`` for a tuple."""
+    lines = "".join(f"    a[{start + k}, lane] = values[{k}]\n" for k in range(width))
+    return _generated("put", f"def put(a, lane, values):\n{lines}", f"put{width}at{start}")
+
+
+@cache
+def lane_col(width: int):
+    """A compiled ``col(a, i, lane)``: ``a[:, i, lane]`` of ``a`` (W, N, L) as ``width`` scalars."""
+    items = ", ".join(f"a[{k}, i, lane]" for k in range(width))
+    return _generated("col", f"def col(a, i, lane):\n    return ({items},)\n", f"col{width}")
+
+
+@cache
+def lane_col_put(width: int):
+    """A compiled ``put(a, i, lane, values)``: ``a[k, i, lane] = values[k]`` for a tuple."""
+    lines = "".join(f"    a[{k}, i, lane] = values[{k}]\n" for k in range(width))
+    return _generated("put", f"def put(a, i, lane, values):\n{lines}", f"colput{width}")
 
 
 @_jit.part(inline=True)
@@ -126,13 +164,13 @@ def _lane_view(a, lane):
 
 
 @_jit.part(inline=True)
-def _store(ks, sg, i, lane, rate, sig, saturated):
-    """One hunter's rates ``ks`` and signals ``sg`` (with the saturation flag) at one lane."""
+def _store(ks, signals, i, lane, rate, sig, saturated):
+    """One hunter's rates ``ks`` and ``signals`` (with the saturation flag) at one lane."""
     for c in range(N_STATE):
         ks[c, i, lane] = rate[c]
     for c in range(N_SIGNALS):
-        sg[c, i, lane] = sig[c]
-    sg[N_SIGNALS, i, lane] = 1.0 if saturated else 0.0
+        signals[c, i, lane] = sig[c]
+    signals[N_SIGNALS, i, lane] = 1.0 if saturated else 0.0
 
 
 @_jit.part(inline=True)
@@ -144,9 +182,13 @@ def _transpose_rows(dst, src, b0, n_lanes):
 
 
 @_jit.part
-def load_block(arrays, b0, n_lanes, xs, ss, ps, soa):
-    """Copy scenarios b0 … b0 + n_lanes − 1 into the block's work arrays."""
-    _, _, _, lp, gs, vs, ns, es = soa
+def load_block(arrays, b0, n_lanes, xs, ps, scratch_rows):
+    """Copy scenarios b0 … b0 + n_lanes − 1 into the block's work arrays.
+
+    ``xs`` (8, N, L) hunters, ``ps`` (L, n_p) invaders, ``scratch_rows`` :func:`scratch`'s
+    tuple (its slots and parameter rows are filled).
+    """
+    _, _, slots, law_rows, gains_rows, vessel_rows, nominal_rows, env_rows = scratch_rows
     n, n_p = arrays.hunters.shape[1], arrays.invader.shape[1]
     for lane in range(n_lanes):
         b = b0 + lane
@@ -154,19 +196,19 @@ def load_block(arrays, b0, n_lanes, xs, ss, ps, soa):
             for c in range(N_STATE):
                 xs[c, i, lane] = arrays.hunters[b, i, c]
             for c in range(N_SLOT):
-                ss[c, i, lane] = arrays.slots[b, i, c]
+                slots[c, i, lane] = arrays.slots[b, i, c]
         for c in range(n_p):
             ps[lane, c] = arrays.invader[b, c]
-    _transpose_rows(lp, arrays.law, b0, n_lanes)
-    _transpose_rows(gs, arrays.gains, b0, n_lanes)
-    _transpose_rows(vs, arrays.vessel, b0, n_lanes)
-    _transpose_rows(ns, arrays.nominal, b0, n_lanes)
-    _transpose_rows(es, arrays.env, b0, n_lanes)
+    _transpose_rows(law_rows, arrays.law, b0, n_lanes)
+    _transpose_rows(gains_rows, arrays.gains, b0, n_lanes)
+    _transpose_rows(vessel_rows, arrays.vessel, b0, n_lanes)
+    _transpose_rows(nominal_rows, arrays.nominal, b0, n_lanes)
+    _transpose_rows(env_rows, arrays.env, b0, n_lanes)
 
 
 @_jit.part
-def store_block(arrays, b0, xs, ps, lp):
-    """Copy the block's states and law rows back into ``arrays``.
+def store_block(arrays, b0, xs, ps, law_rows):
+    """Copy the block's states and law rows (W, L) back into ``arrays``.
 
     The law rows carry a law's memory (:class:`~usvhunt.parts.HuntingLaw`) to the next call.
     """
@@ -178,15 +220,19 @@ def store_block(arrays, b0, xs, ps, lp):
                 arrays.hunters[b, i, c] = xs[c, i, lane]
         for c in range(n_p):
             arrays.invader[b, c] = ps[lane, c]
-        for c in range(lp.shape[0]):
-            arrays.law[b, c] = lp[c, lane]
+        for c in range(law_rows.shape[0]):
+            arrays.law[b, c] = law_rows[c, lane]
 
 
 def _scratch(arrays, n_lanes):
-    """The per-block parameter rows across lanes, as ``rates`` unpacks them."""
+    """A block's scratch, as ``rates`` unpacks it (see :func:`make_block_rates`).
+
+    ``(seen, ground, slots, law_rows, gains_rows, vessel_rows, nominal_rows, env_rows)``.
+    """
     n = arrays.hunters.shape[1]
     return (
-        np.empty((_WS, n_lanes)), np.empty((4, n, n_lanes)), np.empty((N_SLOT, n, n_lanes)),
+        np.empty((N_SEEN, n_lanes)), np.empty((N_GROUND, n, n_lanes)),
+        np.empty((N_SLOT, n, n_lanes)),
         np.empty((arrays.law.shape[1], n_lanes)), np.empty((N_GAINS, n_lanes)),
         np.empty((arrays.vessel.shape[1], n_lanes)), np.empty((N_NOMINAL, n_lanes)),
         np.empty((N_ENV, n_lanes)),
@@ -194,6 +240,8 @@ def _scratch(arrays, n_lanes):
 
 
 scratch = _jit.part(_scratch, inline=True)
+#: Where :func:`scratch`'s tuple holds the law rows (a law with memory updates them).
+_LAW_ROWS = 3
 
 
 def make_run_block(config: KernelConfig, block: int):
@@ -230,19 +278,13 @@ def make_run_block(config: KernelConfig, block: int):
             np.empty((n, N_SIGNALS)), np.empty((6, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
         )  # fmt: skip
         rows = scratch(arrays, n_lanes)
-        xs, xt, ks, sg = borrow(own[0]), borrow(own[1]), borrow(own[2]), borrow(own[3])
-        ps, pt, qs, io = borrow(own[4]), borrow(own[5]), borrow(own[6]), borrow(own[7])
-        hrow, srow, acc, active = borrow(own[8]), borrow(own[9]), borrow(own[10]), borrow(own[11])
-        soa = (
-            borrow(rows[0]), borrow(rows[1]), borrow(rows[2]), borrow(rows[3]),
-            borrow(rows[4]), borrow(rows[5]), borrow(rows[6]), borrow(rows[7]),
-        )  # fmt: skip
-        a = _borrow_all(arrays)
+        xs, xt, ks, signals, ps, pt, qs, io, hrow, srow, acc, active = borrow(own)
+        work = borrow(rows)
+        law_rows = work[_LAW_ROWS]
+        a = borrow(arrays)
         st, stt = borrow(stats), borrow(status)
-        rec_h, rec_i = borrow(records.hunters), borrow(records.invader)
-        rec_s = borrow(records.signals)
-        ss, lp = soa[2], soa[3]
-        load_block(a, b0, n_lanes, xs, ss, ps, soa)
+        rec_h, rec_i, rec_s = borrow(records)
+        load_block(a, b0, n_lanes, xs, ps, work)
         for lane in range(n_lanes):
             active[lane] = stt[b0 + lane, 0] == OK
         step0, n_steps, dt = span.step0, span.n_steps, span.dt
@@ -256,21 +298,21 @@ def make_run_block(config: KernelConfig, block: int):
                 b = b0 + lane
                 fix(step, t, ps[lane], a.estimate[b], a.noise[b], a.env[b])
                 if memory:  # the law's memory: in the block's copy of its rows (rates reads it)
-                    law_sample(step, t, xs[:, :, lane], lp[:, lane])
+                    law_sample(step, t, xs[:, :, lane], law_rows[:, lane])
             # Two call sites of the right-hand side, the step point and then the three inner
             # stages (``rates`` is not inlined, so the second costs no compile time).
             rates(
                 t, b0, xs, ps, a.invader_par, a.nominal, a.env, a.estimate, a.disturbance,
-                a.inputs, *soa, ks[0], qs[0], sg, io,
+                a.inputs, *work, ks[0], qs[0], signals, io,
             )  # fmt: skip
             # A call that continues a run starts at the step point its predecessor ended
             # on, and observed: each point counts once.
             if s > 0 or span.observe_first != 0:
-                observe_lanes(step, xs, sg, tol, st, stt, b0, active, acc)
+                observe_lanes(step, xs, signals, tol, st, stt, b0, active, acc)
             r = record_row(step, span.rec0, span.record_every, span.rec_end, n_rec)
             for lane in range(n_lanes):
                 if r >= 0 and active[lane]:
-                    gather(xs, sg, lane, hrow, srow)
+                    gather(xs, signals, lane, hrow, srow)
                     record(r, b0 + lane, hrow, ps[lane], io[lane], srow, rec_h, rec_i, rec_s)
             if s == n_steps:
                 break
@@ -280,7 +322,7 @@ def make_run_block(config: KernelConfig, block: int):
                 axpy(pt, ps, c, qs[stage - 1])
                 rates(
                     t + c, b0, xt, pt, a.invader_par, a.nominal, a.env, a.estimate,
-                    a.disturbance, a.inputs, *soa, ks[stage], qs[stage], sg, io,
+                    a.disturbance, a.inputs, *work, ks[stage], qs[stage], signals, io,
                 )  # fmt: skip
             path_lanes(sixth, ks, st, b0, active, acc[0])
             rk4_combine_lanes(xs, sixth, ks, active)
@@ -304,24 +346,12 @@ def make_run_block(config: KernelConfig, block: int):
                     alive -= 1
             if alive == 0:
                 break
-        store_block(a, b0, xs, ps, lp)
+        store_block(a, b0, xs, ps, law_rows)
         _jit.keep_alive(own)
         _jit.keep_alive(rows)
 
     key = f"{config.key}-block{block}"
     return _jit.part(run_block, key=key), _jit.body(run_block, key=key)
-
-
-@_jit.part(inline=True)
-def _borrow_all(arrays):
-    """``arrays`` with every member borrowed (no reference counting, see _jit.borrow)."""
-    b = _jit.borrow
-    return KernelArrays(
-        b(arrays.hunters), b(arrays.invader), b(arrays.vessel), b(arrays.nominal),
-        b(arrays.slots), b(arrays.law), b(arrays.gains), b(arrays.invader_par),
-        b(arrays.disturbance), b(arrays.inputs), b(arrays.env), b(arrays.estimate),
-        b(arrays.noise),
-    )  # fmt: skip
 
 
 def make_entry_points(config: KernelConfig, block: int):
