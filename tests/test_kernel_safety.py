@@ -48,6 +48,7 @@ from usvhunt.simulation import (
     MAX_RUN_SECONDS,
     BatchArrays,
     BatchStepper,
+    check_arrays,
     check_run_size,
     record_steps,
     run_batch,
@@ -288,6 +289,26 @@ KERNEL_CASES = [
     ("nominal", 1, -1), ("nominal", 0, -1), ("law", 0, -1), ("slots", 0, 1),
     ("invader_par", 0, -1), ("noise", 0, -1),
 ]  # fmt: skip
+
+
+def test_one_shape_table_for_the_kernel_arrays():
+    # layout.ARRAY_SHAPES is the table both argument checks read, and the KernelArrays
+    # docstring shows it: a row that drifts from it fails here.
+    from usvhunt.layout import ARRAY_SHAPES, shape_text
+
+    assert tuple(ARRAY_SHAPES) == KernelArrays._fields
+    rows = {}
+    for line in KernelArrays.__doc__.splitlines():
+        words = line.split()
+        if words and words[0].startswith("``") and words[0].strip("`") in ARRAY_SHAPES:
+            rows[words[0].strip("`")] = line.split("``", 2)[2].strip().split("  ")[0]
+    assert rows == {name: shape_text(dims) for name, dims in ARRAY_SHAPES.items()}
+    # the simulation's check reads the same table: a row of the wrong width names its shape
+    a = scenario_arrays(short("paper-constant"))
+    with pytest.raises(ConfigError, match=r"nominal must have shape \(B, 6\)"):
+        check_arrays(CONFIG, a._replace(nominal=np.zeros((1, 5))))
+    with pytest.raises(ConfigError, match=r"kernel: law must have shape \(B, P_law\), P_law >= "):
+        build_kernel(CONFIG).deriv(0.0, a._replace(law=np.zeros((1, 0))), 0, None)
 
 
 @pytest.mark.parametrize("entry", ["run_serial", "run_parallel", "run_lanes_serial"])

@@ -56,8 +56,10 @@ class KernelArrays(NamedTuple):
     """The inputs of the compiled kernels for B scenarios of N hunters: one typed bundle.
 
     numba passes a NamedTuple of arrays as one argument, so the kernels, ``deriv`` and the
-    Python side (:mod:`usvhunt.simulation`) name the arrays the same way. Shapes (float64,
-    C order; P_* are the widths of the parts' parameter rows):
+    Python side (:mod:`usvhunt.simulation`) name the arrays the same way. Every field is
+    float64 in C order, of the shape in :data:`ARRAY_SHAPES` (the one table the argument
+    checks of :mod:`usvhunt.engine.validate` and :func:`usvhunt.simulation.check_arrays`
+    read):
 
     ================  ==================  ==================================================
     field             shape               content
@@ -73,7 +75,7 @@ class KernelArrays(NamedTuple):
     ``disturbance``   (B, N, 4, M, 3)     amplitude, ω, φ per channel and component
     ``inputs``        (B, N, 2)           external inputs (``control`` forces/references)
     ``env``           (B, 13)             :data:`ENV`: current, limits, safety, sensing
-    ``estimate``      (B, 11)             the invader estimate (``estimation.ESTIMATE``)
+    ``estimate``      (B, E)              the invader estimate (``options.sensing.ESTIMATE``)
     ``noise``         (B, K, 2)           standard-normal draws of the position fixes
     ================  ==================  ==================================================
     """
@@ -167,3 +169,30 @@ FLOW = ("cx", "cy", "cax", "cay")
 #: evaluation (:func:`usvhunt.engine.compose.ground_velocity`; :attr:`Rates.ground`).
 GROUND = ("vx", "vy", "cos_psi", "sin_psi")
 N_TARGET, N_FLOW, N_GROUND = len(TARGET), len(FLOW), len(GROUND)
+
+#: The shape of every :class:`KernelArrays` field, axis by axis: an int is a fixed size; a
+#: name is a size shared by every field that has it (B scenarios, N hunters), the width of
+#: a part's parameter row (P_vessel, P_law, P_invader: at least the part's ``min_params``),
+#: the width of the invader estimate (E = ``len(usvhunt.options.sensing.ESTIMATE)``), or
+#: free (M disturbance components, K position fixes).
+ARRAY_SHAPES: dict[str, tuple[int | str, ...]] = {
+    "hunters": ("B", "N", len(STATE)),
+    "invader": ("B", len(STATE)),
+    "vessel": ("B", "P_vessel"),
+    "nominal": ("B", len(NOMINAL)),
+    "slots": ("B", "N", len(SLOT)),
+    "law": ("B", "P_law"),
+    "gains": ("B", len(GAINS)),
+    "invader_par": ("B", "P_invader"),
+    "disturbance": ("B", "N", 4, "M", 3),
+    "inputs": ("B", "N", N_INPUTS),
+    "env": ("B", len(ENV)),
+    "estimate": ("B", "E"),
+    "noise": ("B", "K", 2),
+}
+assert tuple(ARRAY_SHAPES) == KernelArrays._fields
+
+
+def shape_text(shape: tuple[int | str, ...]) -> str:
+    """A shape of :data:`ARRAY_SHAPES` as a message shows it: ``(B, N, 8)``."""
+    return "(" + ", ".join(map(str, shape)) + ")"

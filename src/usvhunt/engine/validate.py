@@ -21,20 +21,19 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..layout import (
-    N_ENV,
-    N_GAINS,
-    N_INPUTS,
+    ARRAY_SHAPES,
+    N_GROUND,
     N_INVADER_RECORD,
     N_INVADER_SIGNALS,
-    N_NOMINAL,
     N_SIGNALS,
-    N_SLOT,
     N_STATE,
     N_STATS,
     N_STATUS,
     N_TOL,
     SENSE,
+    shape_text,
 )
+from ..options.sensing import ESTIMATE
 from .config import KernelConfig
 
 #: The largest absolute step index a kernel accepts (step0 + n_steps), far beyond any run
@@ -50,7 +49,8 @@ class _AtLeast(int):
 def _shape(where: str, name: str, a: Any, want: tuple, text: str) -> None:
     """Refuse ``a`` unless it is an array of ``want``'s shape.
 
-    An entry of ``want`` is a size, None (any size) or an :class:`_AtLeast` bound.
+    An entry of ``want`` is a size, None (any size) or an :class:`_AtLeast` bound;
+    ``text`` is the shape as the message shows it.
     """
     shape = getattr(a, "shape", None)
     if shape == want:
@@ -62,8 +62,7 @@ def _shape(where: str, name: str, a: Any, want: tuple, text: str) -> None:
         else:
             return
     got = "no array" if shape is None else str(tuple(shape))
-    least = "".join(f", P >= {w}" for w in want if isinstance(w, _AtLeast))
-    raise ConfigError(f"{where}: {name} must have shape {text}{least}, got {got}")
+    raise ConfigError(f"{where}: {name} must have shape {text}, got {got}")
 
 
 def make_validators(config: KernelConfig):
@@ -72,27 +71,26 @@ def make_validators(config: KernelConfig):
     ``check_run(arrays, span, tol, records, stats, status)`` and ``check_deriv(t, arrays,
     b, out)`` take the arguments of the entry points they guard.
     """
-    n_law, n_vessel = _AtLeast(config.law.min_params), _AtLeast(config.vessel.min_params)
-    n_invader = _AtLeast(config.invader.min_params)
     kalman = config.sensing == "kalman"
+    # The sizes of ARRAY_SHAPES known when the kernel is built (B and N come with the call).
+    known: dict[str, int | None] = {
+        "P_vessel": _AtLeast(config.vessel.min_params), "P_law": _AtLeast(config.law.min_params),
+        "P_invader": _AtLeast(config.invader.min_params), "E": len(ESTIMATE), "M": None,
+        "K": None,
+    }  # fmt: skip
+    fields = []
+    for name, dims in ARRAY_SHAPES.items():
+        text = shape_text(dims) + "".join(
+            f", {d} >= {known[d]}" for d in dims if isinstance(known.get(d), _AtLeast)
+        )
+        fields.append((name, tuple(known.get(d, d) for d in dims), text))
 
     def check_arrays(a) -> tuple[int, int]:
         shape = getattr(a.hunters, "shape", ())
         b, n = (shape[0], shape[1]) if len(shape) == 3 else (None, None)
-        k = "kernel"
-        _shape(k, "hunters", a.hunters, (None, None, N_STATE), "(B, N, 8)")
-        _shape(k, "invader", a.invader, (b, N_STATE), "(B, 8)")
-        _shape(k, "vessel", a.vessel, (b, n_vessel), "(B, P), the vessel part's row")
-        _shape(k, "nominal", a.nominal, (b, N_NOMINAL), "(B, 6)")
-        _shape(k, "slots", a.slots, (b, n, N_SLOT), "(B, N, 3)")
-        _shape(k, "law", a.law, (b, n_law), "(B, P), the hunting law's row")
-        _shape(k, "gains", a.gains, (b, N_GAINS), "(B, 9)")
-        _shape(k, "invader_par", a.invader_par, (b, n_invader), "(B, P), the invader's row")
-        _shape(k, "disturbance", a.disturbance, (b, n, 4, None, 3), "(B, N, 4, M, 3)")
-        _shape(k, "inputs", a.inputs, (b, n, N_INPUTS), "(B, N, 2)")
-        _shape(k, "env", a.env, (b, N_ENV), "(B, 13)")
-        _shape(k, "estimate", a.estimate, (b, 11), "(B, 11)")
-        _shape(k, "noise", a.noise, (b, None, 2), "(B, K, 2)")
+        for name, dims, text in fields:
+            want = tuple(b if d == "B" else n if d == "N" else d for d in dims)
+            _shape("kernel", name, getattr(a, name), want, text)
         return b, n
 
     def check_run(a, span, tol, records, stats, status) -> None:
@@ -145,7 +143,7 @@ def make_validators(config: KernelConfig):
         _shape(d, "invader", out.invader, (N_STATE,), "(8,)")
         _shape(d, "signals", out.signals, (n, N_SIGNALS), "(N, 7)")
         _shape(d, "invader_signals", out.invader_signals, (N_INVADER_SIGNALS,), "(7,)")
-        _shape(d, "ground", out.ground, (n, 4), "(N, 4)")
+        _shape(d, "ground", out.ground, (n, N_GROUND), "(N, 4)")
 
     return check_run, check_deriv
 

@@ -46,15 +46,12 @@ from ..errors import (
     check_positive,
 )
 from ..layout import (
-    ENV,
-    GAINS,
+    ARRAY_SHAPES,
     INVADER_RECORD,
     INVADER_SIGNALS,
     LIMITS,
-    NOMINAL,
     SENSE,
     SIGNALS,
-    SLOT,
     STATE,
     STATS,
     STATUS,
@@ -333,16 +330,13 @@ def _run_size(
 _SHAPE, _DTYPE = operator.attrgetter("shape"), operator.attrgetter("dtype")
 
 
-#: The shape of every :class:`BatchArrays` field: ints are fixed sizes, letters sizes
-#: shared across fields (B scenarios, N hunters) or free (P, M, K).
+#: The shape of every :class:`BatchArrays` field (:data:`usvhunt.layout.ARRAY_SHAPES`, with
+#: the estimate's width E resolved): ints are fixed sizes, names sizes shared across
+#: fields (B scenarios, N hunters) or free (the parts' row widths, M, K).
 _SHAPES = {
-    "hunters": ("B", "N", len(STATE)), "invader": ("B", len(STATE)), "vessel": ("B", "V"),
-    "nominal": ("B", len(NOMINAL)), "slots": ("B", "N", len(SLOT)), "law": ("B", "L"),
-    "gains": ("B", len(GAINS)),
-    "invader_par": ("B", "P"), "disturbance": ("B", "N", 4, "M", 3),
-    "inputs": ("B", "N", engine.N_INPUTS), "env": ("B", len(ENV)),
-    "estimate": ("B", len(ESTIMATE)), "noise": ("B", "K", 2),
-}  # fmt: skip
+    name: tuple(len(ESTIMATE) if d == "E" else d for d in dims)
+    for name, dims in ARRAY_SHAPES.items()
+}
 #: Fields that must hold finite numbers (``env`` but for its actuator limits, +inf when
 #: off; ``invader_par`` too, but for its heading column, which is NaN when the heading
 #: follows the course; ``estimate`` is NaN before the first fix).
