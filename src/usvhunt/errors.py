@@ -159,3 +159,42 @@ def check_instance(name: str, value: Any, kind: type | tuple[type, ...]) -> Any:
 def set_checked(obj: Any, name: str, value: Any) -> None:
     """Store a normalised ``value`` on a frozen dataclass (in ``__post_init__``)."""
     object.__setattr__(obj, name, value)
+
+
+def format_duration(seconds: float) -> str:
+    """``seconds`` in the largest unit that fits: years, days, h, min or s (3 digits)."""
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.3g} s"
+
+
+def short_repr(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters (``...`` at the end)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def pydantic_problem(err: dict, where: str, *, hint: str = "") -> str:
+    """One pydantic error (an entry of ``ValidationError.errors()``) as one line.
+
+    ``where: what is wrong (got value)``, ``where`` the path as the user wrote it (each file
+    format spells its own). An unknown key gets ``hint`` (e.g. "; did you mean 'l_d'?"); a
+    validator's message that already shows the value, or judges a whole table, gets no
+    "(got …)".
+    """
+    kind, got = err["type"], err.get("input")
+    if kind in ("unexpected_keyword_argument", "extra_forbidden"):
+        return f"{where}: unknown key (value {short_repr(got)}){hint}"
+    if kind in ("missing_argument", "missing"):
+        return f"{where}: required key is missing"
+    msg = err["msg"].removeprefix("Value error, ")
+    if kind == "value_error":
+        exc = err.get("ctx", {}).get("error")
+        if not where:
+            return msg
+        if isinstance(exc, ConfigError) and exc.field and msg.startswith(exc.field):
+            return f"{where}.{msg}"  # "hunters[1].l_d must be > 0, got 0.0"
+        if isinstance(got, dict | list) or repr(got) in msg:
+            return f"{where}: {msg}"
+    return f"{where}: {msg} (got {short_repr(got)})"

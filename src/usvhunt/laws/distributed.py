@@ -71,11 +71,10 @@ from ..errors import (
     check_positive,
     set_checked,
 )
+from ..geometry.planar import TWO_PI
 from ..geometry.trig import atan2, sincos
 from ..parts import HuntingLaw, register
 from .standoff import spacing_errors
-
-TWO_PI = 2.0 * math.pi
 
 Graph = Literal["ring", "line", "complete", "random"]
 #: The graph kinds, by their code in the packed row (index).

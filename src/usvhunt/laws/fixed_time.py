@@ -40,10 +40,10 @@ from pydantic import ConfigDict
 
 from .._jit import part
 from ..errors import ConfigError, check_finite, check_nonnegative, check_positive, set_checked
+from ..geometry.planar import TWO_PI
 from ..parts import HuntingLaw, register
 from .standoff import polar_field, ring_frame, ring_motion, spacing_errors
 
-TWO_PI = 2.0 * math.pi
 #: Below this |ε| (fraction of l_d) or |h| [rad] the rate of the non-Lipschitz term
 #: |s|^(1−c) is taken at this value: its exact derivative (1−c)|s|^(−c) ṡ is unbounded at
 #: s = 0 along any motion that does not stop there (a hull's tracking error). Only the

@@ -51,10 +51,9 @@ from pydantic import ConfigDict
 
 from .._jit import part
 from ..errors import ConfigError, check_nonnegative, check_positive, set_checked
+from ..geometry.planar import TWO_PI
 from ..geometry.trig import atan2, sincos
 from ..parts import HuntingLaw, register
-
-TWO_PI = 2.0 * math.pi
 
 
 @part(inline=True)

@@ -30,6 +30,7 @@ from pydantic import ConfigDict, Discriminator, Tag, TypeAdapter
 
 from ..control.autopilot import GAIN_PRESETS, AutopilotOptions, Gains, gains_preset
 from ..engine import MIN_RANGE, KernelConfig
+from ..engine.config import HunterModel
 from ..errors import (
     MAX_ANGLE,
     MAX_COORDINATE,
@@ -42,8 +43,11 @@ from ..errors import (
     check_nonnegative,
     check_positive,
     check_str,
+    format_duration,
+    pydantic_problem,
     set_checked,
 )
+from ..errors import short_repr as _short
 from ..geometry.ring import assign_slots, even_slots, random_starts, slot_positions
 from ..hulls.paper import VesselParams
 from ..invaders.motion import (
@@ -73,7 +77,6 @@ PAIRWISE_MAX = 2000
 #: Largest scenario file read [bytes]; a twelve-hunter file is ~3 kB.
 MAX_FILE_BYTES = 16 * 2**20
 
-HunterModel = Literal["dynamic", "kinematic"]
 SlotAssignment = Literal["index", "optimal"]
 
 #: ``gains`` in a file: a preset name or a table; chosen by the input's type, so an error
@@ -151,14 +154,6 @@ class Settling:
         set_checked(self, "distance", check_positive("distance", self.distance))
         set_checked(self, "bearing", check_positive("bearing", self.bearing))
         set_checked(self, "hold", check_nonnegative("hold", self.hold))
-
-
-def _duration(seconds: float) -> str:
-    """A rough human duration: '40 s', '2.8 h', '3.2e+04 years'."""
-    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
-        if seconds >= 2 * size:
-            return f"{seconds / size:.3g} {unit}"
-    return f"{seconds:.2g} s"
 
 
 def preset_gains(name: str, vessel: Any = None) -> Gains:
@@ -312,7 +307,7 @@ class Scenario:
         if not ratio <= MAX_STEPS:
             n = self.n_hunters
             seconds = ratio * n / ENGINE_THROUGHPUT
-            need = f"about {_duration(seconds)}" if math.isfinite(seconds) else "forever"
+            need = f"about {format_duration(seconds)}" if math.isfinite(seconds) else "forever"
             raise ConfigError(
                 f"t_final / dt = {self.t_final!r} / {self.dt!r} = {ratio:.3g} steps, more than "
                 f"the maximum of {MAX_STEPS:,} (usvhunt.scenario.MAX_STEPS): at the engine's "
@@ -525,34 +520,18 @@ def _suggest(loc: tuple) -> str:
     return f"; did you mean {close[0]!r}?" if close else ""
 
 
-def _short(value: Any, limit: int = 80) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def _format_error(err: dict) -> str:
     """One line per pydantic error: ``path: what is wrong (got value)``."""
     where = _format_loc(tuple(err["loc"]))
     kind = err["type"]
-    got = err.get("input")
-    if kind in ("unexpected_keyword_argument", "extra_forbidden"):
-        return f"{where}: unknown key (value {_short(got)}){_suggest(tuple(err['loc']))}"
-    if kind in ("missing_argument", "missing"):
-        return f"{where}: required key is missing"
     if kind == "union_tag_not_found":
         return f"{where}.kind: required key is missing; choose one of {_FILE_VELOCITY_KINDS}"
     if kind == "union_tag_invalid":
         tag = err.get("ctx", {}).get("tag")
         return f"{where}.kind: unknown kind {tag!r}; choose one of {_FILE_VELOCITY_KINDS}"
-    msg = err["msg"].removeprefix("Value error, ")
-    if kind == "value_error":
-        exc = err.get("ctx", {}).get("error")
-        if not where:
-            return msg
-        if isinstance(exc, ConfigError) and exc.field and msg.startswith(exc.field):
-            return f"{where}.{msg}"  # "hunters[1].l_d must be > 0, got 0.0"
-        return f"{where}: {msg}"
-    return f"{where or 'scenario'}: {msg} (got {_short(got)})"
+    if kind != "value_error":
+        where = where or "scenario"
+    return pydantic_problem(err, where, hint=_suggest(tuple(err["loc"])))
 
 
 def _plain(value: Any, where: str) -> Any:

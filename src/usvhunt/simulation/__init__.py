@@ -44,6 +44,7 @@ from ..errors import (
     check_finite,
     check_integer,
     check_positive,
+    format_duration,
 )
 from ..layout import (
     ARRAY_SHAPES,
@@ -236,14 +237,6 @@ def available_memory() -> int:
             return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
         except (ValueError, OSError, AttributeError):
             return 2**63 - 1  # unknown: do not refuse for memory
-
-
-def format_duration(seconds: float) -> str:
-    """``seconds`` in the largest unit that fits: years, days, h, min or s (3 digits)."""
-    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
-        if seconds >= size:
-            return f"{seconds / size:.3g} {unit}"
-    return f"{seconds:.3g} s"
 
 
 def check_run_size(

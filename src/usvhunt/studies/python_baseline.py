@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 
-TWO_PI = 2.0 * math.pi
+from ..geometry.planar import TWO_PI
 
 
 def wrap(a: float) -> float:

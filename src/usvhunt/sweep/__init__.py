@@ -31,6 +31,9 @@ This module re-exports their public names.
 
 from __future__ import annotations
 
+import warnings
+from typing import Any
+
 from ..analysis import Z95, wilson_interval
 from ..errors import ConfigError
 from . import execute, plan, spec, summary
@@ -58,10 +61,10 @@ from .plan import PARAM_PREFIX, SweepPlan
 from .spec import (
     DEFAULT_R_MAX,
     DEFAULT_R_MIN,
-    Choice,
     Grid,
     InitialPoses,
     Normal,
+    OneOf,
     SweepSpec,
     Uniform,
     base_scenario_data,
@@ -90,12 +93,12 @@ __all__ = [
     "MANIFEST",
     "PARAM_PREFIX",
     "Z95",
-    "Choice",
     "ConfigError",
     "Grid",
     "InProcessExecutor",
     "InitialPoses",
     "Normal",
+    "OneOf",
     "SweepPlan",
     "SweepResult",
     "SweepSpec",
@@ -126,3 +129,13 @@ __all__ = [
     "wilson_interval",
     "with_choices",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # ``Choice`` was the former name of OneOf (not usvhunt.parts.Choice, a part's choice).
+    if name == "Choice":
+        warnings.warn(
+            "usvhunt.sweep.Choice is now usvhunt.sweep.OneOf", DeprecationWarning, stacklevel=2
+        )
+        return OneOf
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -42,16 +42,16 @@ from typing import TYPE_CHECKING, Any
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
-from ..errors import ConfigError, check_integer
+from ..errors import ConfigError, check_integer, pydantic_problem
 from ..output import atomic_path, check_writable_in, write_json
 from ..parts import look_in
 from ..scenario import scenario_from_dict
 from ..simulation.metrics import METRIC_KINDS, metrics_of_run, scenario_labels
 from .plan import PARAM_PREFIX, SweepPlan, one_line
 from .spec import (
-    Choice,
     Grid,
     Normal,
+    OneOf,
     SweepSpec,
     Uniform,
     format_loc,
@@ -740,7 +740,7 @@ def _worst(plan: SweepPlan, path: str, largest: bool) -> float:
         value = p.high if largest else p.low
     elif isinstance(p, Normal):
         value = p.mean + (4.0 if largest else -4.0) * p.std
-    elif isinstance(p, Choice | Grid):
+    elif isinstance(p, OneOf | Grid):
         numbers = [float(v) for v in p.values if value_kind(v) == "number"]
         value = (max if largest else min)(numbers, default=value)
     return value
@@ -917,10 +917,7 @@ def _read_manifest(out: Path, *, sources: bool = True) -> tuple[dict[str, Any], 
     try:
         _ManifestModel.model_validate(manifest)
     except pydantic.ValidationError as exc:
-        problems = "; ".join(
-            f"{format_loc(tuple(e['loc']))}: {e['msg']} (got {e.get('input')!r})"[:200]
-            for e in exc.errors()
-        )
+        problems = "; ".join(pydantic_problem(e, format_loc(tuple(e["loc"]))) for e in exc.errors())
         raise ConfigError(f"{path}: damaged manifest: {problems}") from None
     if manifest["fingerprint"] != _fingerprint(manifest):
         raise ConfigError(

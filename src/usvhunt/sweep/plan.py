@@ -45,9 +45,9 @@ from ..geometry.ring import random_starts
 from ..scenario import preset_gains, scenario_from_dict
 from .spec import (
     PART_FIELDS,
-    Choice,
     Grid,
     Normal,
+    OneOf,
     Parameter,
     SweepSpec,
     Uniform,
@@ -108,7 +108,7 @@ class SweepPlan:
         n_base = len(self.fixed["hunters"])
         if "n_hunters" in params:
             p = params["n_hunters"]
-            if not isinstance(p, Choice | Grid) or not all(
+            if not isinstance(p, OneOf | Grid) or not all(
                 column_kind(v) == "int" and v >= 1 for v in p.values
             ):
                 raise ConfigError(
@@ -138,7 +138,7 @@ class SweepPlan:
                     f'another part, name that part in [overrides] ("{table}.kind" = '
                     f'"my_module:my_part") or in the base scenario file'
                 )
-            if is_per_hunter(path) and isinstance(p, Choice | Grid):
+            if is_per_hunter(path) and isinstance(p, OneOf | Grid):
                 if any(column_kind(v) not in ("int", "float") for v in p.values):
                     raise ConfigError(
                         f"parameters[{path!r}]: per-hunter values must be numbers, got {p.values!r}"
@@ -200,7 +200,7 @@ class SweepPlan:
         for path, kind in PART_FIELDS.items():
             values = [base_value(self.fixed, path)]
             p = self.spec.parameters.get(path)
-            if isinstance(p, Choice | Grid):
+            if isinstance(p, OneOf | Grid):
                 values += p.values
             found.update((kind, v) for v in values if isinstance(v, str) and ":" in v)
         return sorted(found)

@@ -23,7 +23,7 @@ from typing import Annotated, Any, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from ..errors import ConfigError
+from ..errors import ConfigError, pydantic_problem
 from ..geometry.ring import START_R_MAX, START_R_MIN
 from ..invaders.motion import FunctionVelocity
 from ..parts import look_in
@@ -109,8 +109,11 @@ class _ValueList(_Model):
         return _check_values(values)
 
 
-class Choice(_ValueList):
-    """One of ``values``, each with equal probability."""
+class OneOf(_ValueList):
+    """One of ``values``, each with equal probability (``dist = "choice"`` in a spec file).
+
+    Not :class:`usvhunt.parts.Choice`, which is a scenario's choice of a part.
+    """
 
     dist: Literal["choice"]
 
@@ -121,7 +124,7 @@ class Grid(_ValueList):
     dist: Literal["grid"]
 
 
-Parameter = Annotated[Uniform | Normal | Choice | Grid, Field(discriminator="dist")]
+Parameter = Annotated[Uniform | Normal | OneOf | Grid, Field(discriminator="dist")]
 
 
 class InitialPoses(_Model):
@@ -215,18 +218,7 @@ def spec_from_dict(data: dict[str, Any], *, source: str = "sweep spec") -> Sweep
     try:
         return SweepSpec.model_validate(data)
     except pydantic.ValidationError as exc:
-        lines = []
-        for err in exc.errors():
-            where = format_loc(tuple(err["loc"]))
-            msg = err["msg"].removeprefix("Value error, ")
-            if err["type"] == "extra_forbidden":
-                lines.append(f"{where}: unknown key (value {err.get('input')!r})")
-            elif err["type"] == "missing":
-                lines.append(f"{where}: required key is missing")
-            elif err["type"] == "value_error" and repr(err.get("input")) in msg:
-                lines.append(f"{where}: {msg}")  # the message already shows the value
-            else:
-                lines.append(f"{where}: {msg} (got {err.get('input')!r})")
+        lines = [pydantic_problem(err, format_loc(tuple(err["loc"]))) for err in exc.errors()]
         raise ConfigError(f"{source}: invalid sweep spec: " + "; ".join(lines)) from None
 
 
