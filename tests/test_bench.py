@@ -65,15 +65,27 @@ def test_bench_refuses_bad_sizes(kw, field):
 
 
 def test_cli_bench_json(capsys):
-    assert main(["bench", "--batch", "2", "--steps", "10", "--threads", "1", "--json"]) == 0
+    assert main(["speed", "--batch", "2", "--steps", "10", "--threads", "1", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert KEYS <= set(result)
-    assert main(["bench", "--batch", "1", "--steps", "10", "--threads", "1"]) == 0
+    assert main(["speed", "--batch", "1", "--steps", "10", "--threads", "1"]) == 0
     assert "vehicle-steps/s" in capsys.readouterr().out
 
 
+def test_cli_bench_is_the_former_name_of_speed(capsys):
+    argv = ["--batch", "2", "--steps", "10", "--threads", "1", "--json"]
+    assert main(["speed", *argv]) == 0
+    speed = capsys.readouterr()
+    assert main(["bench", *argv]) == 0
+    bench = capsys.readouterr()
+    assert speed.err == "" and bench.err.splitlines() == [
+        "usvhunt: 'bench' is now 'usvhunt speed' (the old name still works)"
+    ]
+    assert set(json.loads(bench.out)) == set(json.loads(speed.out))
+
+
 def test_cli_bench_env_measures_the_batched_env_beside_the_kernel(capsys):
-    argv = ["bench", "--env", "--batch", "4", "--steps", "3", "--substeps", "5", "--threads", "1"]
+    argv = ["speed", "--env", "--batch", "4", "--steps", "3", "--substeps", "5", "--threads", "1"]
     assert main([*argv, "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert (result["batch"], result["substeps"], result["threads"]) == (4, 5, 1)
@@ -88,7 +100,7 @@ def test_cli_bench_says_when_it_compiles_and_not_when_cached(capsys, monkeypatch
     import usvhunt.cli
     import usvhunt.cli.speed
 
-    args = ["bench", "--batch", "2", "--steps", "10", "--threads", "1"]
+    args = ["speed", "--batch", "2", "--steps", "10", "--threads", "1"]
     assert main(args) == 0  # the kernel is compiled or loaded from the cache now
     capsys.readouterr()
     monkeypatch.setattr(usvhunt.cli._CompileNotice, "shown", False)
@@ -104,7 +116,7 @@ def test_cli_bench_says_when_it_compiles_and_not_when_cached(capsys, monkeypatch
     assert main(args) == 0
     err = capsys.readouterr().err
     assert err.splitlines() == [
-        f"usvhunt: compiling kernels (first run, {usvhunt.cli.COMPILE_ESTIMATE['bench']}; "
+        f"usvhunt: compiling kernels (first run, {usvhunt.cli.COMPILE_ESTIMATE['speed']}; "
         "cached afterwards)..."
     ]
     assert main(args) == 0  # once per process
@@ -119,11 +131,11 @@ def test_bench_refuses_a_size_beyond_memory_or_time():
 
 
 def test_bench_env_refuses_a_batch_beyond_memory_or_time_up_front(capsys):
-    assert main(["bench", "--env", "--batch", "100000000"]) == 2
+    assert main(["speed", "--env", "--batch", "100000000"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("usvhunt: error: batch: 100000000 sub-env")
     assert "GiB" in err[0] and "of memory available" in err[0]
-    argv = ["bench", "--env", "--batch", "1000", "--steps", "10000000", "--threads", "1"]
+    argv = ["speed", "--env", "--batch", "1000", "--steps", "10000000", "--threads", "1"]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--steps 10000000" in err[0] and "too long" in err[0]
@@ -166,7 +178,7 @@ def test_bench_runs_more_steps_than_the_scenario_has():
 
 
 def test_cli_bench_names_the_scenario(capsys, tmp_path):
-    args = ["bench", "--batch", "2", "--steps", "10", "--threads", "1", "--json"]
+    args = ["speed", "--batch", "2", "--steps", "10", "--threads", "1", "--json"]
     assert main([*args, "--scenario", "saturated"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["scenario"] == "saturated" and "saturate" in result["kernel_key"]
@@ -190,7 +202,7 @@ def test_cli_bench_measures_a_user_law_from_a_scenario_file(capsys, tmp_path, mo
     (tmp_path / "boosted.toml").write_text(text, encoding="utf-8")
     monkeypatch.chdir(tmp_path)  # the module is found in the working directory
     monkeypatch.syspath_prepend(str(tmp_path))  # (and sys.path is restored afterwards)
-    args = ["bench", "--scenario", "boosted.toml", "--batch", "2", "--steps", "10"]
+    args = ["speed", "--scenario", "boosted.toml", "--batch", "2", "--steps", "10"]
     try:
         assert main([*args, "--threads", "1", "--json"]) == 0
     finally:

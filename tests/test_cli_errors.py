@@ -250,11 +250,11 @@ def test_file_out_that_is_a_directory_or_unwritable(tmp_path, capsys, no_simulat
             ["report", "paper-constant", "--out", "r.html", "--animation", "--fps", "60"],
             ["fps", "60"],
         ),
-        (["bench", "--batch", "0"], ["--batch", "'0'"]),
-        (["bench", "--steps", "ten"], ["--steps", "'ten'"]),
-        (["bench", "--threads", "99"], ["threads", "99"]),
-        (["bench", "--batch", "1000000000"], ["batch", "GiB"]),
-        (["bench", "--steps", "100000000000"], ["too long"]),
+        (["speed", "--batch", "0"], ["--batch", "'0'"]),
+        (["speed", "--steps", "ten"], ["--steps", "'ten'"]),
+        (["speed", "--threads", "99"], ["threads", "99"]),
+        (["speed", "--batch", "1000000000"], ["batch", "GiB"]),
+        (["speed", "--steps", "100000000000"], ["too long"]),
         (["reproduce", "--out"], ["--out", "expected one argument"]),
     ],
 )
@@ -292,8 +292,8 @@ def test_help_of_every_command_shows_its_defaults():
 
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, type(parser._subparsers._actions[-1])))
-    assert set(sub.choices) >= {"list", "show", "run", "reproduce", "sweep", "bench", "animate",
-                                "report"}  # fmt: skip
+    assert set(sub.choices) >= {"list", "show", "run", "reproduce", "sweep", "speed", "bench",
+                                "animate", "report"}  # fmt: skip
     for name, p in sub.choices.items():
         text = " ".join(p.format_help().split())
         for action in p._actions:
@@ -345,7 +345,7 @@ def interrupt_while_compiling(tmp_path: Path, args: list[str], wait: float):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("command", ["run", "run --force", "bench"])
+@pytest.mark.parametrize("command", ["run", "run --force", "speed"])
 def test_sigint_stops_a_long_run_at_once_and_leaves_nothing(tmp_path, command):
     # ~10^8 steps: minutes of work; records only every 10^6 steps
     sc = replace(usvhunt.get_scenario("paper-constant"), t_final=1.0e6, record_every=1_000_000)
@@ -356,8 +356,8 @@ def test_sigint_stops_a_long_run_at_once_and_leaves_nothing(tmp_path, command):
     before = earlier_run(out) if existing else None
     startup = process_start()  # how long this machine takes to start the command, now
     args = ["run", str(toml), "--out", str(out), "--no-figures"] + (["--force"] if existing else [])
-    if command == "bench":  # 3 * 10^10 hunter-steps: many seconds of work
-        args = ["bench", "--batch", "1000", "--steps", "10000000"]
+    if command == "speed":  # 3 * 10^10 hunter-steps: many seconds of work
+        args = ["speed", "--batch", "1000", "--steps", "10000000"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "usvhunt", *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -368,7 +368,7 @@ def test_sigint_stops_a_long_run_at_once_and_leaves_nothing(tmp_path, command):
     assert proc.returncode == 130, stderr
     lines = [ln for ln in stderr.splitlines() if not ln.startswith("usvhunt: compiling kernels")]
     assert len(lines) == 1 and lines[0].startswith("usvhunt: interrupted"), stderr  # one line
-    assert ("nothing written" in stderr) == (command != "bench") and stdout == ""
+    assert ("nothing written" in stderr) == (command != "speed") and stdout == ""
     assert_prompt(stopped, startup)  # the run itself would take minutes
     if existing:
         assert snapshot(out) == before
@@ -378,16 +378,16 @@ def test_sigint_stops_a_long_run_at_once_and_leaves_nothing(tmp_path, command):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("command", ["run", "bench"])
+@pytest.mark.parametrize("command", ["run", "speed"])
 def test_sigint_while_compiling_ends_at_once(tmp_path, command):
     # An interrupt during numba's compilation can land in a callback LLVM makes into Python,
     # where it used to be printed and swallowed, and the command ran on; it must end now.
     out = tmp_path / "out"
     args = ["run", "paper-constant", "--out", str(out)]
-    if command == "bench":  # four kernels of one configuration: long compilations
-        args = ["bench", "--batch", "100", "--steps", "10"]
+    if command == "speed":  # four kernels of one configuration: long compilations
+        args = ["speed", "--batch", "100", "--steps", "10"]
     code, stdout, rest, stopped, startup = interrupt_while_compiling(
-        tmp_path, args, 10.0 if command == "bench" else 0.5
+        tmp_path, args, 10.0 if command == "speed" else 0.5
     )
     assert code == 130 and stdout == "", rest
     lines = rest.splitlines()

@@ -549,10 +549,19 @@ def test_the_step_limit_is_exact_and_the_estimate_scales_with_hunters():
     twelve = tuple(Hunter(x=float(i), y=20.0) for i in range(12))
     with pytest.raises(ConfigError) as info:
         Scenario(hunters=twelve, dt=1e-3, t_final=1e6)  # 1e9 steps
-    minutes = 1e9 * 12 / ENGINE_THROUGHPUT / 60
-    assert f"12 hunters would need about {minutes:.3g} min" in str(info.value)
+    hours = 1e9 * 12 / ENGINE_THROUGHPUT / 3600  # 4800 s: the largest unit that fits
+    assert f"12 hunters would need about {hours:.3g} h" in str(info.value)
     with pytest.raises(ConfigError, match=r"more than the maximum"):
         Scenario(hunters=HUNTERS, dt=1.0, t_final=float(MAX_STEPS + 1))
+
+
+def test_one_duration_format_for_every_message():
+    from usvhunt.errors import format_duration
+
+    assert format_duration(59.9) == "59.9 s" and format_duration(60.0) == "1 min"
+    assert format_duration(3599.0) == "60 min" and format_duration(3600.0) == "1 h"
+    assert format_duration(86400.0 * 2.5) == "2.5 days"
+    assert format_duration(365.25 * 86400 * 3.2e4) == "3.2e+04 years"
 
 
 def test_a_step_ratio_that_overflows_is_a_message_not_an_overflow_error(tmp_path):

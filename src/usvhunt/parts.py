@@ -431,7 +431,7 @@ def check_contract(
 
 
 @_jit.part(inline=True)
-def no_sample(step, t, others, p):
+def no_sample(step, t, others, row):
     """The memory update of a law without memory: nothing."""
     return None
 
@@ -442,7 +442,7 @@ class HuntingLaw(_Part):
 
     ``velocity`` has the signature (every argument a float but where noted)::
 
-        velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, p)
+        velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, row)
             -> (vdx, vdy, adx, ady)
 
     - ``t`` [s]; ``i`` (int) the hunter's index; (x, y) [m] its position and (vx, vy)
@@ -453,30 +453,32 @@ class HuntingLaw(_Part):
       to the invader) and its rate ``alpha_rate`` [rad/s];
     - ``others``: a (8, N) array, ``others[c, j]`` the state component c
       (:data:`usvhunt.layout.STATE`) of hunter j (read it for neighbour terms);
-    - ``p``: the law's parameter row (``pack(params)``, 1-D float array).
+    - ``row``: the law's parameter row (``pack(params)``, 1-D float array).
+
+    In every part kind ``row`` is the part's parameter row and ``p`` the invader's state.
 
     Returns the desired earth-frame velocity V_id [m/s] (the velocity over ground the
     hunter should have) and its time derivative [m/s²] (the autopilot's feed-forward; 0.0 is
     allowed, at some cost in tracking): four real numbers, finite. Must be
     numba-compilable (nopython mode); a user's part is compiled with Python's error model
     (a division by zero raises ZeroDivisionError, which the run reports naming the part).
-    ``pack(params, gains) -> row`` maps the parameter dataclass to ``p`` (default: its
+    ``pack(params, gains) -> row`` maps the parameter dataclass to ``row`` (default: its
     fields in order, :func:`default_pack`; ``gains`` is the scenario's
     :class:`~usvhunt.control.autopilot.Gains`, whose ``k`` the paper's law takes by default).
 
     A law with a state of its own (messages received, a sample-and-hold, a trigger) declares
     ``memory(params, n_hunters) -> int``, the number of float slots the engine appends (as
-    zeros) after ``pack``'s row in ``p``, and ``sample(step, t, others, p)``, which both
+    zeros) after ``pack``'s row in ``row``, and ``sample(step, t, others, row)``, which both
     kernels call once at every step point t = step·dt before the RK4 stages of the step
     from it, with ``others`` (8, N) the true states there; it writes the memory slots of
-    ``p`` and ``velocity`` reads them. ``sample`` must give the same memory if called twice
+    ``row`` and ``velocity`` reads them. ``sample`` must give the same memory if called twice
     at one step (a run continued in pieces samples its boundary point twice) and draw any
     randomness as a function of the step and a seed, so results do not depend on how a
     run is cut into calls.
 
     The errors that are recorded (``e_l``, ``e_alpha``) and settle a run are, by default,
     those of the ring slots, eq. (9) (:func:`usvhunt.laws.slots.slot_errors`). A law that
-    assigns no slots declares its own, ``errors(i, x, y, px, py, l_d, alpha_d, others, p)
+    assigns no slots declares its own, ``errors(i, x, y, px, py, l_d, alpha_d, others, row)
     -> (e_l, e_α)`` [m, rad], against the true invader at (px, py): e.g. the distance to
     the ring and the offset from the middle of the two neighbours
     (:func:`usvhunt.laws.standoff.spacing_errors`), so that every law is judged by one
@@ -536,9 +538,9 @@ class HuntingLaw(_Part):
 class VesselModel(_Part):
     """A vessel (hull) part: 3-DOF, surge force and yaw moment as inputs, no sway actuator.
 
-    ``kinetics(u, v, r, tau1, tau3, p) -> (du, dv, dr)``: body accelerations [m/s², m/s²,
+    ``kinetics(u, v, r, tau1, tau3, row) -> (du, dv, dr)``: body accelerations [m/s², m/s²,
     rad/s²] from body velocities (u, v [m/s], r [rad/s]) and inputs τ1 [N], τ3 [N·m],
-    three real numbers, finite; ``p`` the vessel's parameter row (``pack(params)``,
+    three real numbers, finite; ``row`` the vessel's parameter row (``pack(params)``,
     finite). The kinematics (eq. (1)) are the
     engine's. ``nominal(params) -> VesselParams``: the diagonal model (eq. (2)) that the
     autopilots' model terms and an evasive invader use for this hull.
@@ -610,7 +612,7 @@ class VesselModel(_Part):
 class InvaderMotion(_Part):
     """An invader motion part.
 
-    ``rates(t, p, others, q, nominal, dp, out)`` writes the invader's state rates into
+    ``rates(t, p, others, row, nominal, dp, out)`` writes the invader's state rates into
     ``dp`` (8,) (state layout :data:`usvhunt.layout.STATE`; a prescribed motion writes 0.0
     for the rates of ψ, u, v, r, z_u, z_ψ) and into ``out`` (7,) its velocity (vx, vy)
     [m/s] and acceleration (ax, ay) [m/s²] through the water, its heading [rad] (NaN:
@@ -618,9 +620,9 @@ class InvaderMotion(_Part):
     It must write every entry of both, finite (but the heading): a user's invader gets
     them filled with NaN before each call, so an entry left unwritten stops the run
     (:func:`check_contract` names it at the first step). ``p`` (8,) is its state, ``others``
-    the hunters' states (8, N) as in :class:`HuntingLaw`, ``q`` its parameter row and
+    the hunters' states (8, N) as in :class:`HuntingLaw`, ``row`` its parameter row and
     ``nominal`` the hunters' diagonal vessel model (:data:`usvhunt.layout.NOMINAL`).
-    ``pack(params, heading, dt, n_steps) -> row`` builds ``q`` (``heading`` NaN or the
+    ``pack(params, heading, dt, n_steps) -> row`` builds ``row`` (``heading`` NaN or the
     fixed heading [rad]); ``min_params`` is the shortest row ``rates`` reads.
     """
 

@@ -1,4 +1,4 @@
-"""The ``usvhunt`` command line: list, show, run, reproduce, sweep, bench, animate, report.
+"""The ``usvhunt`` command line: list, show, run, reproduce, sweep, speed, animate, report.
 
 Every mistake in the input (a misspelt option, a bad value, an ``--out`` that cannot be
 written) prints one line ``usvhunt: error: ...`` naming the option or field and exits with
@@ -30,10 +30,11 @@ EXIT_USAGE, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 2, 3, 130, 141
 
 #: What the compile notice announces [s]: measured with an empty NUMBA_CACHE_DIR on the
 #: 2-core development machine (paper-constant 6-20 s, each further configuration 3-20 s,
-#: depending on load; bench compiles four kernels of one configuration, 20-76 s; vessel
+#: depending on load; speed compiles four kernels of one configuration, 20-76 s; vessel
 #: compiles a hull's small force functions for Python calls, ~1 s).
 COMPILE_ESTIMATE = {
-    "bench": "~15-40 s", "vessel": "~1 s", "default": "~8-15 s per kernel configuration",
+    "speed": "~15-40 s", "bench": "~15-40 s", "vessel": "~1 s",
+    "default": "~8-15 s per kernel configuration",
 }  # fmt: skip
 
 
@@ -424,8 +425,11 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_bench(args: argparse.Namespace) -> int:
+def _cmd_speed(args: argparse.Namespace) -> int:
     import json
+
+    if args.command == "bench":  # the former name, kept as an alias
+        print("usvhunt: 'bench' is now 'usvhunt speed' (the old name still works)", file=sys.stderr)
 
     if args.env:
         from ..envs.speed import env_bench, env_bench_text
@@ -715,7 +719,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_benchmark)
 
-    p = sub.add_parser("bench", help="measure the engine's throughput (vehicle-steps/s)")
+    p = sub.add_parser(
+        "speed", aliases=["bench"],
+        help="measure the engine's throughput (vehicle-steps/s); 'bench' is its former name",
+    )  # fmt: skip
     p.add_argument(
         "--scenario",
         default="paper-constant",
@@ -744,7 +751,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="force (--lanes) or forbid (--no-lanes) the kernel vectorised across scenarios "
         "(default: used from 128 scenarios on, one full block; same results either way)",
     )
-    p.set_defaults(func=_cmd_bench)
+    p.set_defaults(func=_cmd_speed)
 
     p = sub.add_parser("animate", help="simulate a scenario and write a GIF or MP4 animation")
     _scenario_arguments(p)

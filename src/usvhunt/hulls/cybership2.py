@@ -163,36 +163,40 @@ def pack(params: CyberShip2Params) -> np.ndarray:
 
 
 @part(inline=True)
-def coriolis(u: float, v: float, r: float, p: np.ndarray) -> tuple[float, float, float]:
-    """C(ν)ν = (C_RB(ν) + C_A(ν)) ν [N, N, N·m]; ``p`` the row of :func:`pack`."""
-    c13 = -p[M] * (p[X_G] * r + v) + p[Y_VDOT] * v + 0.5 * (p[N_VDOT] + p[Y_RDOT]) * r
-    c23 = (p[M] - p[X_UDOT]) * u
+def coriolis(u: float, v: float, r: float, row: np.ndarray) -> tuple[float, float, float]:
+    """C(ν)ν = (C_RB(ν) + C_A(ν)) ν [N, N, N·m]; ``row`` the row of :func:`pack`."""
+    c13 = -row[M] * (row[X_G] * r + v) + row[Y_VDOT] * v + 0.5 * (row[N_VDOT] + row[Y_RDOT]) * r
+    c23 = (row[M] - row[X_UDOT]) * u
     return c13 * r, c23 * r, -c13 * u - c23 * v
 
 
 @part(inline=True)
-def damping(u: float, v: float, r: float, p: np.ndarray) -> tuple[float, float, float]:
-    """D(ν)ν [N, N, N·m], the identified nonlinear damping; ``p`` the row of :func:`pack`."""
+def damping(u: float, v: float, r: float, row: np.ndarray) -> tuple[float, float, float]:
+    """D(ν)ν [N, N, N·m], the identified nonlinear damping; ``row`` the row of :func:`pack`."""
     au, av, ar = abs(u), abs(v), abs(r)
-    d11 = -p[X_U] - p[X_ABSU_U] * au - p[X_UUU] * u * u
-    d22 = -p[Y_V] - p[Y_ABSV_V] * av - p[Y_ABSR_V] * ar
-    d23 = -p[Y_R] - p[Y_ABSV_R] * av - p[Y_ABSR_R] * ar
-    d32 = -p[N_V] - p[N_ABSV_V] * av - p[N_ABSR_V] * ar
-    d33 = -p[N_R] - p[N_ABSV_R] * av - p[N_ABSR_R] * ar
+    d11 = -row[X_U] - row[X_ABSU_U] * au - row[X_UUU] * u * u
+    d22 = -row[Y_V] - row[Y_ABSV_V] * av - row[Y_ABSR_V] * ar
+    d23 = -row[Y_R] - row[Y_ABSV_R] * av - row[Y_ABSR_R] * ar
+    d32 = -row[N_V] - row[N_ABSV_V] * av - row[N_ABSR_V] * ar
+    d33 = -row[N_R] - row[N_ABSV_R] * av - row[N_ABSR_R] * ar
     return d11 * u, d22 * v + d23 * r, d32 * v + d33 * r
 
 
 @part(inline=True)
 def kinetics(
-    u: float, v: float, r: float, tau1: float, tau3: float, p: np.ndarray
+    u: float, v: float, r: float, tau1: float, tau3: float, row: np.ndarray
 ) -> tuple[float, float, float]:
     """ν̇ = M⁻¹(τ − C(ν)ν − D(ν)ν) with τ = (τ1, 0, τ3): (u̇, v̇, ṙ) [m/s², m/s², rad/s²]."""
-    c1, c2, c3 = coriolis(u, v, r, p)
-    d1, d2, d3 = damping(u, v, r, p)
+    c1, c2, c3 = coriolis(u, v, r, row)
+    d1, d2, d3 = damping(u, v, r, row)
     g1 = tau1 - c1 - d1
     g2 = -c2 - d2
     g3 = tau3 - c3 - d3
-    return p[MINV_UU] * g1, p[MINV_VV] * g2 + p[MINV_VR] * g3, p[MINV_RV] * g2 + p[MINV_RR] * g3
+    return (
+        row[MINV_UU] * g1,
+        row[MINV_VV] * g2 + row[MINV_VR] * g3,
+        row[MINV_RV] * g2 + row[MINV_RR] * g3,
+    )
 
 
 def nominal(params: CyberShip2Params) -> VesselParams:

@@ -345,18 +345,20 @@ def applied_forces(tau1, tau3, lever, thrust_fwd, thrust_rev):
 
 
 @part(inline=True)
-def kinetics(u, v, r, tau1, tau3, p):
+def kinetics(u, v, r, tau1, tau3, row):
     """(u̇, v̇, ṙ) [m/s², m/s², rad/s²] = M⁻¹ (τ − C(ν)ν − D(ν)ν), τ the applied forces.
 
-    ``p`` is :func:`pack`'s row; (τ1, τ3) the autopilot's command.
+    ``row`` is :func:`pack`'s row; (τ1, τ3) the autopilot's command.
     """
-    t1, t3 = applied_forces(tau1, tau3, p[_LEVER], p[_TFWD], p[_TREV])
-    cx, cy, cn = coriolis_forces(u, v, r, p[_M11], p[_M22], p[_M23], p[_M33])
-    dx, dy, dn = damping_forces(u, v, r, p[_D11], p[_D22], p[_D33], p[_D33Q], p[_CF], p[_LEN])
+    t1, t3 = applied_forces(tau1, tau3, row[_LEVER], row[_TFWD], row[_TREV])
+    cx, cy, cn = coriolis_forces(u, v, r, row[_M11], row[_M22], row[_M23], row[_M33])
+    dx, dy, dn = damping_forces(
+        u, v, r, row[_D11], row[_D22], row[_D33], row[_D33Q], row[_CF], row[_LEN]
+    )
     fx = t1 - cx - dx
     fy = -cy - dy
     fn = t3 - cn - dn
-    return p[_I11] * fx, p[_I22] * fy + p[_I23] * fn, p[_I23] * fy + p[_I33] * fn
+    return row[_I11] * fx, row[_I22] * fy + row[_I23] * fn, row[_I23] * fy + row[_I33] * fn
 
 
 # --------------------------------------------------------------------------------------

@@ -26,24 +26,24 @@ from .nominal import VesselParams
 
 @part(inline=True)
 def vessel_rates(
-    psi: float, u: float, v: float, r: float, tau1: float, tau3: float, p: np.ndarray
+    psi: float, u: float, v: float, r: float, tau1: float, tau3: float, row: np.ndarray
 ) -> tuple[float, float, float, float, float, float]:
     """Right-hand side of eqs. (1)–(2).
 
-    ``p`` is :meth:`VesselParams.as_array`. Returns (ẋ, ẏ, ψ̇, u̇, v̇, ṙ) in m/s, rad/s,
+    ``row`` is :meth:`VesselParams.as_array`. Returns (ẋ, ẏ, ψ̇, u̇, v̇, ṙ) in m/s, rad/s,
     m/s², rad/s².
     """
     s, c = sincos(psi)
-    du, dv, dr = kinetics(u, v, r, tau1, tau3, p)
+    du, dv, dr = kinetics(u, v, r, tau1, tau3, row)
     return u * c - v * s, u * s + v * c, r, du, dv, dr
 
 
 @part(inline=True)
 def kinetics(
-    u: float, v: float, r: float, tau1: float, tau3: float, p: np.ndarray
+    u: float, v: float, r: float, tau1: float, tau3: float, row: np.ndarray
 ) -> tuple[float, float, float]:
     """Eq. (2) alone: (u̇, v̇, ṙ) in m/s², m/s², rad/s² (the kernels reuse cos ψ, sin ψ)."""
-    m11, m22, m33, d11, d22, d33 = p[0], p[1], p[2], p[3], p[4], p[5]
+    m11, m22, m33, d11, d22, d33 = row[0], row[1], row[2], row[3], row[4], row[5]
     du = (tau1 + m22 * v * r - d11 * u) / m11
     dv = (-m11 * u * r - d22 * v) / m22
     dr = (tau3 - (m22 - m11) * u * v - d33 * r) / m33

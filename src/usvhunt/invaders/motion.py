@@ -13,14 +13,14 @@ given (ERRATA 8, 11). Three models:
   limited speed (:func:`evasive_rates`).
 
 Each model packs itself into a flat parameter row; the matching compiled part evaluates it.
-Each is an :class:`~usvhunt.parts.InvaderMotion` part with the signature
-``rates(t, p, others, params, nominal, dp, out)``: ``p`` is the invader state row (layout
-:data:`usvhunt.layout.STATE`), ``others`` the hunters' states (8, N) (used by the evasive
-model), ``nominal`` the hunters' diagonal vessel model, ``dp`` receives dp/dt, and ``out``
-receives ``[vx, vy, ax, ay, ψ, vx, vy]`` (velocity m/s and acceleration m/s² through the
-water, heading rad; the engine adds any ocean current). A user's motion is a part of the
-same kind, given as ``invader.velocity = Choice("invader", ...)`` (or ``kind =
-"module:attr"`` in a file).
+Each is an :class:`~usvhunt.parts.InvaderMotion` part with the signature ``rates(t, p,
+others, row, nominal, dp, out)``: ``p`` is the invader state row (layout
+:data:`usvhunt.layout.STATE`), ``row`` its parameter row, ``others`` the hunters' states (8,
+N) (used by the evasive model), ``nominal`` the hunters' diagonal vessel model, ``dp``
+receives dp/dt, and ``out`` receives ``[vx, vy, ax, ay, ψ, vx, vy]`` (velocity m/s and
+acceleration m/s² through the water, heading rad; the engine adds any ocean current). A
+user's motion is a part of the same kind, given as ``invader.velocity = Choice("invader",
+...)`` (or ``kind = "module:attr"`` in a file).
 """
 
 from __future__ import annotations
@@ -262,40 +262,40 @@ def sample_velocity(model: FunctionVelocity, dt: float, n_steps: int) -> np.ndar
 
 
 @part(inline=True)
-def harmonic_rates(t, p, hunters, params, vessel, dp, out):
-    """Constant or sinusoidal prescribed velocity; ``params`` from :meth:`Invader.params`.
+def harmonic_rates(t, p, hunters, row, vessel, dp, out):
+    """Constant or sinusoidal prescribed velocity; ``row`` from :meth:`Invader.params`.
 
     A zero-amplitude component skips its sine and cosine (a constant-velocity invader then
     costs no trigonometric call).
     """
-    vx, vy, ax, ay = params[1], params[5], 0.0, 0.0
-    if params[2] != 0.0:
-        phase_x = params[3] * t + params[4]
+    vx, vy, ax, ay = row[1], row[5], 0.0, 0.0
+    if row[2] != 0.0:
+        phase_x = row[3] * t + row[4]
         sin_x, cos_x = sincos(phase_x)
-        vx += params[2] * sin_x
-        ax = params[2] * params[3] * cos_x
-    if params[6] != 0.0:
-        phase_y = params[7] * t + params[8]
+        vx += row[2] * sin_x
+        ax = row[2] * row[3] * cos_x
+    if row[6] != 0.0:
+        phase_y = row[7] * t + row[8]
         sin_y, cos_y = sincos(phase_y)
-        vy += params[6] * sin_y
-        ay = params[6] * params[7] * cos_y
-    _prescribed(vx, vy, ax, ay, params[0], dp, out)
+        vy += row[6] * sin_y
+        ay = row[6] * row[7] * cos_y
+    _prescribed(vx, vy, ax, ay, row[0], dp, out)
 
 
 @part(inline=True)
-def sampled_rates(t, p, hunters, params, vessel, dp, out):
-    """Velocity table sampled every h = dt/2 (``params = [heading, h, v0x, v0y, v1x, …]``)."""
-    h = params[1]
-    n = (params.size - 2) // 2
+def sampled_rates(t, p, hunters, row, vessel, dp, out):
+    """Velocity table sampled every h = dt/2 (``row = [heading, h, v0x, v0y, v1x, …]``)."""
+    h = row[1]
+    n = (row.size - 2) // 2
     pos = t / h
     j = min(max(math.floor(pos), 0), n - 2)
     frac = pos - j
     base = 2 + 2 * j
-    v0x, v0y = params[base], params[base + 1]
-    v1x, v1y = params[base + 2], params[base + 3]
+    v0x, v0y = row[base], row[base + 1]
+    v1x, v1y = row[base + 2], row[base + 3]
     ax = (v1x - v0x) / h
     ay = (v1y - v0y) / h
-    _prescribed(v0x + frac * (v1x - v0x), v0y + frac * (v1y - v0y), ax, ay, params[0], dp, out)
+    _prescribed(v0x + frac * (v1x - v0x), v0y + frac * (v1y - v0y), ax, ay, row[0], dp, out)
 
 
 @part(inline=True)
@@ -350,16 +350,16 @@ def _flee_direction(p, hunters, strategy):
 
 
 @part
-def evasive_rates(t, p, hunters, params, vessel, dp, out):
-    """An underactuated invader fleeing at ``params[2]`` m/s (see :class:`EvasiveMotion`).
+def evasive_rates(t, p, hunters, row, vessel, dp, out):
+    """An underactuated invader fleeing at ``row[2]`` m/s (see :class:`EvasiveMotion`).
 
-    ``params = [unused, strategy (0 nearest, 1 gap), max_speed, k_pu, k_iu, k_du, k_pψ,
+    ``row = [unused, strategy (0 nearest, 1 gap), max_speed, k_pu, k_iu, k_du, k_pψ,
     k_iψ, k_dψ]``. Its autopilot is the hunters' PID (:func:`pid_track`).
     """
     psi, u, v, r = p[2], p[3], p[4], p[5]
-    course = _flee_direction(p, hunters, params[1])
+    course = _flee_direction(p, hunters, row[1])
     tau1, tau3, e_u, e_psi = pid_track(
-        psi, u, v, r, p[6], p[7], params[2], 0.0, course, 0.0, params[3:9], vessel, False
+        psi, u, v, r, p[6], p[7], row[2], 0.0, course, 0.0, row[3:9], vessel, False
     )
     dx, dy, dpsi, du, dv, dr = vessel_rates(psi, u, v, r, tau1, tau3, vessel)
     dp[0], dp[1], dp[2], dp[3], dp[4], dp[5], dp[6], dp[7] = dx, dy, dpsi, du, dv, dr, e_u, e_psi

@@ -227,7 +227,7 @@ N_MESSAGE, N_RECEIVED = 5, 6
 
 @part(inline=True)
 def layout(n, depth):
-    """Offsets in ``p`` of (adjacency, previous positions, send buffer, received table).
+    """Offsets in ``row`` of (adjacency, previous positions, send buffer, received table).
 
     Adjacency N² (row-major); previous step point's positions 2N (x, y per hunter); send
     buffer ``depth`` = D + 1 slots × N senders × :data:`N_MESSAGE`; received table
@@ -246,7 +246,7 @@ def memory_slots(n: int, delay_periods: int) -> int:
 
 
 @part(inline=True)
-def distributed_sample(step, t, others, p):
+def distributed_sample(step, t, others, row):
     """The law's memory update at the step point t = step·dt (a :class:`HuntingLaw` sample).
 
     On the first call the graph is built (:func:`build_graph`). A message is due at the
@@ -260,19 +260,19 @@ def distributed_sample(step, t, others, p):
     """
     n = others.shape[1]
     mem = N_PARAMS
-    if p[mem + LAST_STEP] == step + 1.0:
+    if row[mem + LAST_STEP] == step + 1.0:
         return
-    depth = int(p[DELAY]) + 1
+    depth = int(row[DELAY]) + 1
     adj, prev, send, recv = layout(n, depth)
-    seed = np.int64(p[SEED])
-    first = p[mem + LAST_STEP] == 0.0
+    seed = np.int64(row[SEED])
+    first = row[mem + LAST_STEP] == 0.0
     if first:
-        build_graph(int(p[GRAPH]), n, seed, p[PROB], p, adj)
-    period = p[PERIOD]
-    sent = np.int64(p[mem + SENT])
+        build_graph(int(row[GRAPH]), n, seed, row[PROB], row, adj)
+    period = row[PERIOD]
+    sent = np.int64(row[mem + SENT])
     if t + 1e-9 * period >= sent * period:
         slot = send + (sent % depth) * n * N_MESSAGE
-        dt_prev = t - p[mem + LAST_T]
+        dt_prev = t - row[mem + LAST_T]
         for j in range(n):
             x, y = others[0, j], others[1, j]
             if first or dt_prev <= 0.0:
@@ -280,29 +280,29 @@ def distributed_sample(step, t, others, p):
                 vx = others[3, j] * c - others[4, j] * s
                 vy = others[3, j] * s + others[4, j] * c
             else:
-                vx = (x - p[prev + 2 * j]) / dt_prev
-                vy = (y - p[prev + 2 * j + 1]) / dt_prev
+                vx = (x - row[prev + 2 * j]) / dt_prev
+                vy = (y - row[prev + 2 * j + 1]) / dt_prev
             q = slot + j * N_MESSAGE
-            p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4] = x, y, vx, vy, t
-        m = sent - int(p[DELAY])
+            row[q], row[q + 1], row[q + 2], row[q + 3], row[q + 4] = x, y, vx, vy, t
+        m = sent - int(row[DELAY])
         if m >= 0:
             src = send + (m % depth) * n * N_MESSAGE
             for i in range(n):
                 for j in range(n):
-                    if p[adj + i * n + j] == 0.0:
+                    if row[adj + i * n + j] == 0.0:
                         continue
-                    if counter_uniform(seed, STREAM_LOSS, m, i, j) < p[LOSS]:
+                    if counter_uniform(seed, STREAM_LOSS, m, i, j) < row[LOSS]:
                         continue  # lost: i keeps what it last heard from j
                     q, r = src + j * N_MESSAGE, recv + (i * n + j) * N_RECEIVED
                     for f in range(N_MESSAGE):
-                        p[r + f] = p[q + f]
-                    p[r + N_MESSAGE] = 1.0
-        p[mem + SENT] = sent + 1
+                        row[r + f] = row[q + f]
+                    row[r + N_MESSAGE] = 1.0
+        row[mem + SENT] = sent + 1
     for j in range(n):
-        p[prev + 2 * j] = others[0, j]
-        p[prev + 2 * j + 1] = others[1, j]
-    p[mem + LAST_T] = t
-    p[mem + LAST_STEP] = step + 1.0
+        row[prev + 2 * j] = others[0, j]
+        row[prev + 2 * j + 1] = others[1, j]
+    row[mem + LAST_T] = t
+    row[mem + LAST_STEP] = step + 1.0
 
 
 # ----------------------------------------------------------------------------------------
@@ -377,38 +377,38 @@ def believed(xm, ym, vxm, vym, age, mode, target):
 
 
 @part(inline=True)
-def distributed_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, p):
+def distributed_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, row):
     """The distributed law as a :class:`~usvhunt.parts.HuntingLaw`: V_id and V̇_id.
 
-    Reads the other hunters only from the memory in ``p`` (what :func:`distributed_sample`
+    Reads the other hunters only from the memory in ``row`` (what :func:`distributed_sample`
     delivered), never from ``others`` (only its width N). A neighbour's message of age
     a = t − t_sample ≤ ``max_age`` counts, where :func:`believed` puts it
     (``extrapolate``). ``alpha_d`` is not used (no pre-assigned slot);
     ``alpha_rate`` is the ring's rotation rate ω [rad/s].
     """
     n = others.shape[1]
-    adj, _, _, recv = layout(n, int(p[DELAY]) + 1)
+    adj, _, _, recv = layout(n, int(row[DELAY]) + 1)
     xt, yt = target[0], target[1]
     rx, ry = x - xt, y - yt
-    max_age = p[MAX_AGE]
-    mode = int(p[EXTRAPOLATE])
+    max_age = row[MAX_AGE]
+    mode = int(row[EXTRAPOLATE])
     count = 0
     sum_e = 0.0
     sum_rate = 0.0
     for j in range(n):
         q = recv + (i * n + j) * N_RECEIVED
-        if j == i or p[adj + i * n + j] == 0.0 or p[q + N_MESSAGE] == 0.0:
+        if j == i or row[adj + i * n + j] == 0.0 or row[q + N_MESSAGE] == 0.0:
             continue
-        age = t - p[q + 4]
+        age = t - row[q + 4]
         if age > max_age:
             continue
-        xj, yj, wjx, wjy = believed(p[q], p[q + 1], p[q + 2], p[q + 3], age, mode, target)
+        xj, yj, wjx, wjy = believed(row[q], row[q + 1], row[q + 2], row[q + 3], age, mode, target)
         e, rate = neighbour_term(i, j, n, rx, ry, xj, yj, wjx, wjy, xt, yt)
         count += 1
         sum_e += e
         sum_rate += rate
     return ring_velocity(
-        x, y, vx, vy, target, l_d, alpha_rate, p[K], p[K_PHASE], count, sum_e, sum_rate
+        x, y, vx, vy, target, l_d, alpha_rate, row[K], row[K_PHASE], count, sum_e, sum_rate
     )
 
 

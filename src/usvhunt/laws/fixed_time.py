@@ -62,17 +62,17 @@ def power_feedback(s, c):
 
 
 @part(inline=True)
-def fixed_time_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, p):
+def fixed_time_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, row):
     """The fixed-time law as a :class:`~usvhunt.parts.HuntingLaw`: V_id and V̇_id.
 
-    ``p = [k, k_phase, c]`` (1/s, 1/s, power); ``alpha_rate`` is the ring's rotation rate
+    ``row = [k, k_phase, c]`` (1/s, 1/s, power); ``alpha_rate`` is the ring's rotation rate
     ω [rad/s]; ``alpha_d`` is not used (no slots). V̇_id is the derivative along the
     motion (hunter's velocity over ground, neighbours' body velocities), except that the
     slopes of the |s|^(1−c) terms are floored at :data:`RATE_FLOOR`.
     """
-    k = p[0]
-    k_phase = p[1]
-    c_pow = p[2]
+    k = row[0]
+    k_phase = row[1]
+    c_pow = row[2]
     n = others.shape[1]
     g_bar = TWO_PI / n
     rho, c, s, ahead, behind, j_next, j_prev = ring_frame(i, x, y, target[0], target[1], others)

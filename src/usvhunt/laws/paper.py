@@ -145,14 +145,14 @@ def drift_vector(dist: float, alpha: float, up: float, vp: float, psi_p: float) 
 
 
 @part(inline=True)
-def paper_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, p):
+def paper_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, row):
     """The paper's law as a :class:`~usvhunt.parts.HuntingLaw`: V_id and V̇_id of eq. (17).
 
-    ``p = [k]``; see :func:`desired_velocity`. It looks at no other hunter.
+    ``row = [k]``; see :func:`desired_velocity`. It looks at no other hunter.
     """
     vdx, vdy, adx, ady, _, _, _ = desired_velocity(
         target[0], target[1], target[2], target[3], target[4], target[5], x, y, vx, vy,
-        l_d, alpha_d, alpha_rate, p[0],
+        l_d, alpha_d, alpha_rate, row[0],
     )  # fmt: skip
     return vdx, vdy, adx, ady
 

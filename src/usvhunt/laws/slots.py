@@ -19,11 +19,11 @@ def hunting_errors(dist: float, alpha: float, l_d: float, alpha_d: float) -> tup
 
 
 @part(inline=True)
-def slot_errors(i, x, y, px, py, l_d, alpha_d, others, p):
+def slot_errors(i, x, y, px, py, l_d, alpha_d, others, row):
     """Eq. (9) for hunter ``i`` at (x, y) [m] and the invader at (px, py): its slot errors.
 
     The default errors of every law (:class:`~usvhunt.parts.HuntingLaw`); ``others`` and
-    the law row ``p`` are not read.
+    the law row ``row`` are not read.
     """
     dist, alpha, _, _ = range_bearing(x, y, px, py)
     return hunting_errors(dist, alpha, l_d, alpha_d)

@@ -150,16 +150,16 @@ def polar_field(target, c, s, f, g, df, dg, dtheta):
 
 
 @part(inline=True)
-def standoff_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, p):
+def standoff_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, others, row):
     """The standoff law as a :class:`~usvhunt.parts.HuntingLaw`: V_id and V̇_id.
 
-    ``p = [k, k_phase]`` (1/s, 1/s); ``alpha_rate`` is the ring's rotation rate ω
+    ``row = [k, k_phase]`` (1/s, 1/s); ``alpha_rate`` is the ring's rotation rate ω
     [rad/s]; ``alpha_d`` is not used (no slots). V̇_id is exact along the motion given the
     hunter's velocity over ground (vx, vy) and, for the neighbours' terms, their body
     velocities in ``others``. At ρ = 0 the result is NaN (the engine stops a hunter there).
     """
-    k = p[0]
-    k_phase = p[1]
+    k = row[0]
+    k_phase = row[1]
     rho, c, s, ahead, behind, j_next, j_prev = ring_frame(i, x, y, target[0], target[1], others)
     omega = alpha_rate + 0.5 * k_phase * (ahead - behind)
     # Radial contraction of the guidance field: ≈ −k (ρ − l_d) near the ring, −k l_d far out.
@@ -177,14 +177,14 @@ def standoff_velocity(t, i, x, y, vx, vy, target, l_d, alpha_d, alpha_rate, othe
 
 
 @part(inline=True)
-def spacing_errors(i, x, y, px, py, l_d, alpha_d, others, p):
+def spacing_errors(i, x, y, px, py, l_d, alpha_d, others, row):
     """The slot-free hunting errors of hunter ``i``: ``(e_l, e_α)`` [m, rad].
 
     e_l = ρ_i − l_d, the distance to the ring around the invader at (px, py); e_α =
     (g_i⁻ − g_i⁺)/2, the hunter's angle around the invader less the middle of its two
     neighbours' (actual − desired, as eq. (9)). Both vanish on every hunter exactly when
     the ring is even at radius l_d, so the engine's settling criterion (max|e_l|,
-    max|e_α|) judges a law without slots. ``alpha_d`` and ``p`` are not read. The
+    max|e_α|) judges a law without slots. ``alpha_d`` and ``row`` are not read. The
     :class:`~usvhunt.parts.HuntingLaw` ``errors`` of this law and of the fixed-time law.
     """
     rx = x - px
