@@ -22,8 +22,8 @@ import numpy as np
 def _in_layout_of(sim, arrays):
     """``arrays`` (this checkout's layout) as the other package's ``BatchArrays`` takes them.
 
-    Before the typed bundle (issue #10) the arrays had no ``nominal`` row, ``slots`` had two
-    columns and ``law`` held (k, ring rate).
+    Versions before the typed bundle ``KernelArrays``: their arrays had no ``nominal`` row,
+    ``slots`` had two columns and ``law`` held (k, ring rate).
     """
     fields = arrays._asdict()
     cls = sim.BatchArrays

@@ -1,6 +1,6 @@
 """Engine throughput: the figures of docs/performance.md.
 
-    python benchmarks/bench_engine.py            # the issue's cases
+    python benchmarks/bench_engine.py            # the cases of docs/performance.md
     python benchmarks/bench_engine.py --quick    # smaller, for a smoke check
 
 Each case is ``usvhunt.cli.speed.bench`` (warm-up excluded, best of repeats) and is printed

@@ -1,7 +1,7 @@
 """Sweep throughput: runs/s of paper runs (100 s each) in-process and on a 2-worker LocalCluster.
 
-    python benchmarks/bench_sweep.py --runs 100000     # the issue's size
-    python benchmarks/bench_sweep.py --runs 2000       # what docs/performance.md records
+    python benchmarks/bench_sweep.py --runs 100000     # what docs/performance.md records
+    python benchmarks/bench_sweep.py --runs 2000       # a quicker check
 
 Each mode runs the same sweep (``paper-constant``, default initial poses, seed 0) into a
 temporary directory, writing runs.parquet and summary.json but no figures. The kernels are

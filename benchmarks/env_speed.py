@@ -3,8 +3,8 @@
 Prints one JSON object (:func:`usvhunt.envs.speed.env_bench`): ``env_steps_per_s``,
 ``agent_steps_per_s``, ``kernel_vehicle_steps_per_s`` (the kernel alone on the same
 physics, B, hunters and threads), ``physics_fraction`` = env_steps_per_s × hunters ×
-substeps / kernel_vehicle_steps_per_s, every repeat of both, and the settings. Issue 12's
-target: physics_fraction ≥ 0.5 at B = 1024, 3 hunters, 10 substeps, 2 threads::
+substeps / kernel_vehicle_steps_per_s, every repeat of both, and the settings. The case of
+docs/learning.md: B = 1024, 3 hunters, 10 substeps, 2 threads::
 
     python benchmarks/env_speed.py --batch 1024 --threads 2
     python benchmarks/env_speed.py --batch 1024 --threads 2 --text   # readable lines

@@ -2,7 +2,7 @@
 
     python benchmarks/option_cost.py [--quick]
 
-Issue 10, item 7: an option can leave the kernel's build-time composition only if running
+An option can leave the kernel's build-time composition only if running
 its general code with "off" data costs nothing measurable. For each candidate this script
 steps the same ``paper-constant`` batch (no limits, no current) with two compositions —
 the special one (``limits="none"``, ``current="none"``) and the general one

@@ -1,16 +1,16 @@
 """usvhunt's batched environment against VMAS ``simple_spread`` and ``simple_tag``, side by side.
 
-Issue 12 asks that at the default substeps the batched environment steps at least as many
-sub-environments per second as VMAS ``simple_spread`` at the same B on the same machine,
-measured in one run. VMAS pulls in torch, which the project does not depend on, so VMAS
-runs in its own virtual environment, whose interpreter is the only argument this script
-needs; it starts one worker process there (the snippet ``VMAS_WORKER`` below, passed with
-``-c``) and asks it for one timed run at a time, while :func:`usvhunt.envs.speed.env_bench`
-runs in this process. The two never run at the same time: each round measures, for each
-thread count, usvhunt and then each VMAS case (the order reversed every other round), so a
-change in host load hits both. Creating the VMAS environment once, in a directory
-``$VMAS_VENV`` of your choice outside the repository (torch first, so that pip keeps the CPU
-build)::
+It measures, at the default substeps, how many sub-environments per second the batched
+environment steps against VMAS ``simple_spread`` and ``simple_tag`` at the same B on the
+same machine, in one run (docs/performance.md). VMAS pulls in torch, which the project does
+not depend on, so VMAS runs in its own virtual environment, whose interpreter is the only
+argument this script needs; it starts one worker process there (the snippet ``VMAS_WORKER``
+below, passed with ``-c``) and asks it for one timed run at a time, while
+:func:`usvhunt.envs.speed.env_bench` runs in this process. The two never run at the same
+time: each round measures, for each thread count, usvhunt and then each VMAS case (the order
+reversed every other round), so a change in host load hits both. Creating the VMAS
+environment once, in a directory ``$VMAS_VENV`` of your choice outside the repository (torch
+first, so that pip keeps the CPU build)::
 
     python3 -m venv "$VMAS_VENV"
     "$VMAS_VENV"/bin/pip install torch==2.13.0

@@ -347,7 +347,7 @@ class ReferenceLoop:
         return vd
 
     def clip(self, tau, limit, err):
-        """Saturation with conditional integration (actuators.py): (τ, ż, saturated)."""
+        """Saturation with conditional integration (options/limits.py): (τ, ż, saturated)."""
         if limit is None or abs(tau) <= limit:
             return tau, err, False
         clipped = math.copysign(limit, tau)

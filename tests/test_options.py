@@ -428,7 +428,7 @@ def test_rk4_run_matches_solve_ivp_on_the_reference(name):
 # Sensing: the Kalman filter against a textbook matrix implementation.
 
 #: The prior standard deviation of the invader's velocity at the first fix [m/s]
-#: (documented in estimation.py).
+#: (documented in options/sensing.py).
 PRIOR_SPEED_STD = 1.0
 
 

@@ -4,7 +4,7 @@ The closed loop is composed from small numba functions ("parts") by factories in
 :mod:`usvhunt.engine`. numba keys the on-disk cache of a closure on the pickled
 contents of its free variables; a numba dispatcher pickles with a random per-process
 UUID, so a closure over other compiled functions would miss the cache in every new
-process (measured: a fresh compile every run). Giving each dispatcher a UUID derived
+process (a fresh compile every run). Giving each dispatcher a UUID derived
 from the package's source and the part's name makes those keys stable, and any edit
 to a module that can change a kernel changes every key, so a stale kernel is never loaded
 (host-side modules such as the CLI or the plots are left out: :data:`HOST_ONLY`).
@@ -14,7 +14,7 @@ The package's parts are cached on disk too, in a directory of their own per
 cached function, so a part cached beside its source could keep a stale copy of a callee
 from another module; under the digest, an edit to any kernel module starts a new
 directory. A new configuration then compiles only the closures it composes, not the
-parts they call (measured: docs/performance.md). A user's part is cached the same way,
+parts they call (docs/performance.md, "Compile latency"). A user's part is cached the same way,
 under the digest of the user's own sources (:func:`usvhunt.parts.source_digest_of`, given
 to :func:`part` as ``digest``): its directory, its dispatcher's UUID and so the keys of the
 kernels composed with it all change when the user's module (or a sibling module it
@@ -386,8 +386,8 @@ def part(
         options["forceinline"] = True
     if boundscheck:
         options["boundscheck"] = True
-    # Parts run inside kernels: no CPython or C wrapper is generated for them (a quarter of
-    # a kernel's compile time, measured: the wrappers box and unbox every array bundle).
+    # Parts run inside kernels: no CPython or C wrapper is generated for them (the wrappers
+    # box and unbox every array bundle: docs/performance.md, "Compile latency").
     dispatcher = numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **options)(fn)
     dispatcher.__class__ = PartDispatcher
     dispatcher._python_options = options
@@ -403,8 +403,8 @@ def body(fn: Callable, *, key: str) -> Any:
     The serial entry points call the per-scenario or per-block loop once, the parallel ones
     call the same loop as a part from ``prange``. Called as a part from the serial entry
     point too, LLVM would optimise the loop and emit its machine code twice, in the part's
-    library and again in the entry point's that links it in (measured: 15 % of the lane
-    kernel's compile time; docs/performance.md). Inlined before typing, it is compiled once,
+    library and again in the entry point's that links it in (docs/performance.md,
+    "Compile latency"). Inlined before typing, it is compiled once,
     as the entry point. (numba's IR inlining of every part, not only this one, compiled
     slower.) ``key`` names the variant, as for :func:`part`.
     """
@@ -432,7 +432,7 @@ class PartDispatcher(CPUDispatcher):
         """The part's disk cache: a :class:`_PartCache`, or numba's null cache (not cached).
 
         Set up on first use, not at import: finding a module's file and the cache directory
-        for each of the package's parts took 40 ms of every start.
+        for each of the package's parts would slow every start.
         """
         pending = self.__dict__.pop("_cache_pending", False)
         digest = self.__dict__.get("_user_digest", "")

@@ -28,10 +28,9 @@ from ..studies import manoeuvre
 
 EXIT_USAGE, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 2, 3, 130, 141
 
-#: What the compile notice announces [s]: measured with an empty NUMBA_CACHE_DIR on the
-#: 2-core development machine (paper-constant 6-20 s, each further configuration 3-20 s,
-#: depending on load; speed compiles four kernels of one configuration, 20-76 s; vessel
-#: compiles a hull's small force functions for Python calls, ~1 s).
+#: What the compile notice announces [s], from the first runs with an empty cache in
+#: docs/performance.md ("Compile latency"); ``speed`` compiles four kernels of one
+#: configuration, ``vessel`` only a hull's small force functions for Python calls.
 COMPILE_ESTIMATE = {
     "speed": "~15-40 s", "bench": "~15-40 s", "vessel": "~1 s",
     "default": "~8-15 s per kernel configuration",

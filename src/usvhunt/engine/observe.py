@@ -37,7 +37,7 @@ def record(r, b, hs, p, iout, sig, rec_hunters, rec_invader, rec_signals):
             rec_signals[r, b, i, j] = sig[i, j]
     rec_invader[r, b, 0] = p[0]
     rec_invader[r, b, 1] = p[1]
-    # ψ of a prescribed invader that follows its course is NaN until here (invader.py):
+    # ψ of a prescribed invader that follows its course is NaN until here (invaders/motion.py):
     # its atan2 would otherwise be taken at every evaluation, only to be recorded.
     psi = iout[4]
     rec_invader[r, b, 2] = atan2(iout[6], iout[5]) if math.isnan(psi) else psi

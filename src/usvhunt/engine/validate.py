@@ -6,7 +6,7 @@ hot loop, and numba's setitem checks are off). Every entry point of a
 compiled code runs, the checks built here look at every size an index can reach and raise
 :class:`~usvhunt.errors.ConfigError` naming the argument, the shape it must have and the
 shape it has. They are plain Python: checking shapes needs no compiled code, and compiling
-them took a seventh of a kernel's first compile (measured, docs/performance.md). Values
+them would cost a part of every kernel's first compile (docs/performance.md). Values
 (finiteness, ranges) are the business of :mod:`usvhunt.simulation`, which checks them
 before calling.
 """

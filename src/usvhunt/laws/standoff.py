@@ -220,9 +220,9 @@ def _pack_standoff(params: StandoffLawParams, gains) -> np.ndarray:
 
 
 #: The coordinated standoff law with phase balancing (no pre-assigned slots). Its loops
-#: over the neighbours do not vectorise across lanes (256 scenarios of 3 hunters, on a
-#: shared two-core machine: 1.3-2.0e6 vehicle-steps/s per scenario, 1.5-2.0e6 on the lane
-#: kernel), so batches run on the per-scenario kernel.
+#: over the neighbours do not vectorise across lanes (no faster on the lane kernel:
+#: docs/performance.md, "How the kernels are fast"), so batches run on the per-scenario
+#: kernel.
 STANDOFF_LAW = register(
     HuntingLaw(
         "standoff", params=StandoffLawParams, velocity=standoff_velocity, pack=_pack_standoff,

@@ -201,11 +201,9 @@ RECORD_MEMORY_FRACTION = 0.5
 #: Records up to this size [bytes] are allowed without asking for the available memory.
 SMALL_RECORD_BYTES = 64 * 2**20
 #: The throughput :func:`check_run_size` assumes for its time estimate: hunter-steps per
-#: second per worker thread, a deliberately low figure. Measured with the per-scenario
-#: kernel on one thread of a busy 2-core development machine (30 s runs, CPU time): from
-#: 1.3·10⁶ (``paper-disturbed``, with its multisine disturbance) and 1.6·10⁶
-#: (``evasive``) to 3.8·10⁶ (``ring-12``); ``usvhunt bench`` measures a machine, and the
-#: lane kernel is 2–3× faster.
+#: second per worker thread, a deliberately low figure, below the slowest built-in's on
+#: the per-scenario kernel (docs/performance.md, "Engine throughput"; ``usvhunt speed``
+#: measures a machine).
 THROUGHPUT_HUNTER_STEPS = 1.0e6
 #: The longest run (estimated at :data:`THROUGHPUT_HUNTER_STEPS`) that is attempted [s]:
 #: one day. Longer runs are refused with their estimate; split them, or raise this
@@ -458,8 +456,8 @@ PIECE_START_WORK = 100_000
 
 #: The smallest batch for which :meth:`BatchStepper.advance` picks the lane kernel by
 #: itself: one full block. A partial block is shorter than the trip count LLVM's vectorised
-#: loop needs and runs scalar, no faster than the per-scenario kernel (measured at B = 64:
-#: 1.02e6 against 1.07e6 vehicle-steps/s; ``docs/performance.md``).
+#: loop needs and runs scalar, no faster than the per-scenario kernel (docs/performance.md,
+#: "Where the lane kernel pays").
 LANES_MIN = engine.LANES
 
 
