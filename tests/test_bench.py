@@ -1,4 +1,4 @@
-"""``usvhunt bench``: the figures it reports, and the engine against the plain-Python loop.
+"""``usvhunt speed`` (alias ``bench``): its figures, and the engine against the plain-Python loop.
 
 No timing is asserted here; speed is measured by ``benchmarks/`` and docs/performance.md.
 """

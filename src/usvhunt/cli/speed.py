@@ -1,10 +1,10 @@
-"""Throughput of the compiled engine: ``usvhunt bench``.
+"""Throughput of the compiled engine: ``usvhunt speed``.
 
 :func:`bench` steps B randomised copies of one scenario's closed loop for S steps of its
 dt and reports vehicle-steps per second, B × hunters × S / wall seconds, measured after a
 warm-up call (whose time, mostly compilation or loading the compiled kernel from numba's
 disk cache, is reported as ``compile_s``). The scenario is ``paper-constant`` (3 hunters,
-dt = 0.01 s, the paper's parts) unless another is named (``usvhunt bench --scenario``: a
+dt = 0.01 s, the paper's parts) unless another is named (``usvhunt speed --scenario``: a
 built-in or a scenario file, so a user's own law, vessel or invader is benchmarked in the
 kernel its scenario composes, :meth:`usvhunt.scenario.Scenario.kernel_config`). In the
 same process it measures the plain-Python baseline :mod:`usvhunt.studies.python_baseline`

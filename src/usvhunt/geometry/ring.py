@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import ConfigError, check_finite, check_integer, check_positive
 
-#: The annulus [m] of a sweep's default initial poses and of ``usvhunt bench``'s batch
+#: The annulus [m] of a sweep's default initial poses and of ``usvhunt speed``'s batch
 #: (:func:`random_starts` around the invader's start).
 START_R_MIN, START_R_MAX = 1.0, 10.0
 
@@ -72,7 +72,7 @@ def random_starts(
     """Random hunter starts in an annulus around ``center``: x, y [m], ψ [rad] of N hunters.
 
     The one start-pose sampler of the package (the ring-12 built-ins, a sweep's default
-    initial poses, ``usvhunt bench``'s batch). Each hunter's distance from ``center`` is
+    initial poses, ``usvhunt speed``'s batch). Each hunter's distance from ``center`` is
     ρ ~ U(r_min, r_max) [m] (uniform in distance, not over the annulus' area), its polar
     angle θ ~ U(−π, π) and its heading ψ ~ U(−π, π) [rad], all independent; it starts at
     ``center`` + ρ (cos θ, sin θ). The draws are three calls on ``rng`` in that order (ρ,

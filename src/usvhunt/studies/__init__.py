@@ -7,5 +7,5 @@ An edit here keeps every cached kernel: no module of this package is in the kern
 - :mod:`~usvhunt.studies.distributed`: the distributed law's communication limits, measured;
 - :mod:`~usvhunt.studies.otter_lag`: the Otter's propeller lag against quasi-static thrust;
 - :mod:`~usvhunt.studies.python_baseline`: the paper-constant loop in plain Python, the
-  baseline of ``usvhunt bench``.
+  baseline of ``usvhunt speed``.
 """

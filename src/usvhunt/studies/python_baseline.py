@@ -1,4 +1,4 @@
-"""The baseline of ``usvhunt bench``: the paper-constant closed loop in plain Python.
+"""The baseline of ``usvhunt speed``: the paper-constant closed loop in plain Python.
 
 One hunter at a time, scalar ``math`` calls, fixed-step RK4 with dt = 0.01 s: the same
 equations as the compiled kernel for ``KernelConfig()`` (dynamic hunters, PID autopilot with
