@@ -787,3 +787,39 @@ def test_cli_reports_a_lax_type_on_one_line_and_several_on_several(tmp_path):
         "  dt: Input should be a valid number (got '0.01')",
         "  hunters[0].x: Input should be a valid number (got False)",
     ]
+
+
+def test_one_pydantic_formatter_for_scenarios_specs_and_manifests():
+    from usvhunt.errors import pydantic_problem
+    from usvhunt.scenario import get_scenario, scenario_data, scenario_from_dict
+    from usvhunt.sweep import spec_from_dict
+
+    long = "x" * 200
+    unknown = {"type": "extra_forbidden", "input": long, "msg": "Extra inputs are not permitted"}
+    assert pydantic_problem(unknown, "a.b") == f"a.b: unknown key (value {repr(long)[:77]}...)"
+    missing = {"type": "missing", "input": {}, "msg": "Field required"}
+    assert pydantic_problem(missing, "runs") == "runs: required key is missing"
+    shown = {"type": "value_error", "input": 3, "msg": "Value error, must be even, got 3"}
+    assert pydantic_problem(shown, "n") == "n: must be even, got 3"
+    hidden = {"type": "value_error", "input": 3, "msg": "Value error, must be even"}
+    assert pydantic_problem(hidden, "n") == "n: must be even (got 3)"
+    typed = {"type": "int_type", "input": "a", "msg": "Input should be a valid integer"}
+    assert pydantic_problem(typed, "n") == "n: Input should be a valid integer (got 'a')"
+    # the scenario reader and the sweep's spec reader say an unknown key the same way
+    data = scenario_data(get_scenario("paper-constant"))
+    with pytest.raises(ConfigError) as scenario_error:
+        scenario_from_dict({**data, "bogus": 17})
+    with pytest.raises(ConfigError) as spec_error:
+        spec_from_dict({"base": "paper-constant", "runs": 2, "bogus": 17})
+    for info in (scenario_error, spec_error):
+        assert "bogus: unknown key (value 17)" in str(info.value), info.value
+
+
+def test_the_sweeps_choice_is_one_of_and_the_old_name_warns():
+    import usvhunt.sweep as sweep
+    from usvhunt.parts import Choice
+
+    with pytest.warns(DeprecationWarning, match=r"usvhunt\.sweep\.OneOf"):
+        old = sweep.Choice
+    assert old is sweep.OneOf and old is not Choice
+    assert sweep.OneOf(dist="choice", values=[1, 2]).values == [1, 2]
