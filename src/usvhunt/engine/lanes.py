@@ -52,6 +52,10 @@ LANES = 128
 #: (:data:`~usvhunt.layout.TARGET`), then the current (:data:`~usvhunt.layout.FLOW`).
 _SEEN_TARGET, _SEEN_FLOW = 0, N_TARGET
 N_SEEN = N_TARGET + N_FLOW
+#: Rows of the per-lane accumulator ``acc``: :func:`~.observe.observe_lanes`' scratch (6),
+#: whose first two rows also serve, after it, the path length of the step and the flags
+#: of the divergence screen.
+_N_ACC, _ACC_PATH, _ACC_SCREEN = 6, 0, 1
 
 
 def make_block_rates(config: KernelConfig):
@@ -275,7 +279,7 @@ def make_run_block(config: KernelConfig, block: int):
             np.empty((4, N_STATE, n, n_lanes)), np.empty((N_SIGNALS + 1, n, n_lanes)),
             np.empty((n_lanes, n_p)), np.empty((n_lanes, n_p)), np.empty((4, n_lanes, n_p)),
             np.empty((n_lanes, N_INVADER_SIGNALS)), np.empty((n, N_STATE)),
-            np.empty((n, N_SIGNALS)), np.empty((6, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
+            np.empty((n, N_SIGNALS)), np.empty((_N_ACC, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
         )  # fmt: skip
         rows = scratch(arrays, n_lanes)
         xs, xt, ks, signals, ps, pt, qs, io, hrow, srow, acc, active = borrow(own)
@@ -324,7 +328,7 @@ def make_run_block(config: KernelConfig, block: int):
                     t + c, b0, xt, pt, a.invader_par, a.nominal, a.env, a.estimate,
                     a.disturbance, a.inputs, *work, ks[stage], qs[stage], signals, io,
                 )  # fmt: skip
-            path_lanes(sixth, ks, st, b0, active, acc[0])
+            path_lanes(sixth, ks, st, b0, active, acc[_ACC_PATH])
             rk4_combine_lanes(xs, sixth, ks, active)
             for lane in range(n_lanes):
                 if active[lane]:
@@ -332,9 +336,9 @@ def make_run_block(config: KernelConfig, block: int):
                         ps[lane, c] += increment(
                             sixth, qs[0, lane, c], qs[1, lane, c], qs[2, lane, c], qs[3, lane, c]
                         )
-            screen_lanes(xs, ps, ks, qs, acc[1])
+            screen_lanes(xs, ps, ks, qs, acc[_ACC_SCREEN])
             for lane in range(n_lanes):
-                if not active[lane] or acc[1, lane] == 0.0:
+                if not active[lane] or acc[_ACC_SCREEN, lane] == 0.0:
                     continue
                 code, vehicle = check_exact(xs[:, :, lane], ps[lane], ks[0, :, :, lane],
                                             qs[0, lane])  # fmt: skip
