@@ -1,7 +1,7 @@
 """Throughput of the batched environment against the kernel alone: ``benchmarks/env_speed.py``.
 
 :func:`env_bench` steps a :class:`~usvhunt.envs.HuntingVectorEnv` of B sub-environments
-(zero actions, as the VMAS figures of issue 12 were taken, or uniform random ones) and, in
+(zero actions, as docs/performance.md compares it with VMAS, or uniform random ones) and, in
 the same process and in alternation with it, the kernel alone on the same physics: the same
 arrays (the env's B scenarios, ``control="references"``), the same kernel (lane or
 per-scenario), the same threads, integrated by :func:`usvhunt.simulation.run_batch` in one
@@ -10,7 +10,7 @@ call of ``steps × substeps`` RK4 steps with nothing recorded. Their ratio,
     physics_fraction = env_steps_per_s × hunters × substeps / kernel_vehicle_steps_per_s,
 
 is the share of the kernel's own throughput the environment keeps (1: the environment's
-machinery costs nothing; issue 12 asks for ≥ 0.5 at B = 1024, 3 hunters, 10 substeps, 2
+machinery costs nothing; docs/learning.md gives it at B = 1024, 3 hunters, 10 substeps, 2
 threads). Every repeat is reported (the machine may be shared); the headline figures are
 the best repeat of each. No figure is a timed assertion in the test-suite.
 """
