@@ -67,9 +67,10 @@ def make_block_rates(config: KernelConfig):
     saturation flag ``signals`` (8, N, L), invader rates ``qs`` (L, n_p) and signals ``io``
     (L, 7). ``ipar`` … ``inputs`` are the batch's rows (B, …) of
     :class:`~usvhunt.layout.KernelArrays`; ``scratch`` is :func:`scratch`'s tuple: ``seen``
-    (10, L, rows :data:`N_SEEN`), ``ground`` (4, N, L, :data:`~usvhunt.layout.GROUND`),
-    ``slots`` (3, N, L) and the block's parameter rows across lanes, ``law_rows``,
-    ``gains_rows``, ``vessel_rows``, ``nominal_rows``, ``env_rows`` (W, L).
+    (:data:`N_SEEN` = 10, L) what the hunters believe of the invader and the current,
+    ``ground`` (4, N, L) each hunter's :data:`~usvhunt.layout.GROUND`, ``slots`` (3, N, L)
+    and the block's parameter rows across lanes, ``law_rows``, ``gains_rows``,
+    ``vessel_rows``, ``nominal_rows``, ``env_rows`` (W, L).
     """
     invader = make_invader(config)
     hunter = make_hunter(config)
