@@ -15,9 +15,10 @@ from usvhunt.engine import KernelConfig
 from usvhunt.geometry.ring import assign_slots, even_slots, random_starts
 from usvhunt.hulls.paper import VesselParams, vessel_rates
 from usvhunt.invaders.motion import EvasiveMotion, _flee_direction
-from usvhunt.layout import ENV, SAFETY
+from usvhunt.options import ENV
 from usvhunt.options.current import Current
 from usvhunt.options.limits import Limits, saturate
+from usvhunt.options.safety import AT as SAFETY
 from usvhunt.options.safety import Safety, barrier_filter
 from usvhunt.options.sensing import Sensing
 from usvhunt.simulation import run_batch, scenario_arrays

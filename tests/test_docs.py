@@ -386,14 +386,15 @@ def test_built_in_counts_in_words_match_the_package():
 
 def test_conventions_table_widths_match_the_layout():
     """Each `NAME` (n) row of conventions.md has the width and the names of layout.NAME."""
-    from usvhunt import layout
+    from usvhunt import layout, options
 
     lines = prose(ROOT / "docs" / "conventions.md").splitlines()
     rows = [m for ln in lines if (m := re.match(r"\| `([A-Z_]+)` \((\d+)(?:, int)?\) \|", ln))]
     assert len(rows) >= 8
     for row in rows:
         name, width = row.group(1), int(row.group(2))
-        components = getattr(layout, name)
+        components = getattr(layout, name, None) or getattr(options, name)  # ENV: the options'
+
         assert width == len(components), f"{name}: documented {width}, layout {len(components)}"
         if name not in ("ENV", "GAINS"):  # these two rows describe their components by group
             missing = [c for c in components if f"`{c}`" not in row.string]

@@ -121,11 +121,11 @@ def test_still_water_shares_the_drift_kernel_and_keeps_its_own_features():
     # Item 7 of issue 10: "none" runs in the drift kernel with a zero current
     # (benchmarks/option_cost.py measured no cost); what it reports stays its own.
     still, drift = KernelConfig(), KernelConfig(current="drift")
-    assert still.compiled == drift and still.compiled.key == drift.key
+    assert still.covering == drift and still.covering.key == drift.key
     assert build_kernel(still) is build_kernel(drift)
     assert "current" not in still.features and "current" in drift.features
     # Options measured to cost something keep their own kernels.
-    assert KernelConfig(limits="none").compiled.limits == "none"
+    assert KernelConfig(limits="none").covering.limits == "none"
     assert build_kernel(KernelConfig(current="compensated")) is not build_kernel(still)
 
 

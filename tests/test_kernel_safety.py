@@ -32,8 +32,6 @@ from usvhunt.errors import ConfigError, SimulationDiverged
 from usvhunt.invaders.motion import HARMONIC
 from usvhunt.layout import (
     INVADER_SIGNALS,
-    LIMITS,
-    SENSE,
     SIGNALS,
     STATE,
     STATS,
@@ -43,6 +41,8 @@ from usvhunt.layout import (
     Records,
     Span,
 )
+from usvhunt.options.limits import AT as LIMITS
+from usvhunt.options.sensing import AT as SENSE
 from usvhunt.scenario import get_scenario
 from usvhunt.simulation import (
     MAX_RUN_SECONDS,

@@ -88,7 +88,7 @@ def test_parallel_lanes_in_pieces_equal_the_per_scenario_kernel():
     lane configuration (paper-constant's, the default one): a parallel lane kernel is the
     costliest compilation of the suite, and this is the one the sweeps and bench share."""
     config, arrays, dt = random_batch("paper-constant", 2 * LANES + 3, seed=5)
-    assert config.compiled == KernelConfig().compiled
+    assert config.covering == KernelConfig().covering
     kw = {"dt": dt, "n_steps": 200, "record_every": None}
     row = run_batch(config, arrays, lanes=False, **kw)
     assert_same(row, run_batch(config, arrays, lanes=True, parallel=True, threads=2, **kw))

@@ -133,7 +133,7 @@ def test_user_parts_and_closures_composed_with_them_are_cached_under_their_diges
     from usvhunt.engine.compose import make_drive, make_hunter, make_invader
     from usvhunt.parts import source_digest_of
 
-    config = usvhunt.load_scenario("mine.toml").kernel_config().compiled
+    config = usvhunt.load_scenario("mine.toml").kernel_config().covering
     builtin = replace(config, law="paper", vessel="paper", invader="harmonic")
     for make in (make_hunter, make_drive, make_invader):
         assert isinstance(make(builtin).disk_cache(), _PartCache), make.__name__

@@ -23,14 +23,6 @@ SIGNALS = ("e_l", "e_alpha", "u_d", "v_d", "psi_d", "tau1", "tau3")
 INVADER_SIGNALS = ("vx", "vy", "ax", "ay", "psi", "wx", "wy")
 #: What is recorded of the invader: position, heading, earth-frame velocity.
 INVADER_RECORD = ("x", "y", "psi", "vx", "vy")
-#: The per-scenario environment row: current, actuator limits, safety filter, sensing.
-ENV = (
-    "current_vx", "current_vy", "current_ax", "current_ay", "current_omega", "current_phase",
-    "tau1_max", "tau3_max",
-    "safety_radius", "safety_gamma",
-    "sense_every", "sense_sigma", "sense_q",
-)  # fmt: skip
-CURRENT, LIMITS, SAFETY, SENSE = 0, 6, 8, 10
 #: Gains row: surge PID, heading PID, model-based autopilot (k_u, ω_ψ, ζ_ψ).
 GAINS = ("kpu", "kiu", "kdu", "kpp", "kip", "kdp", "model_ku", "model_omega", "model_zeta")
 #: Online statistics per scenario (float): closest hunter–hunter distance [m], peak |τ1|
@@ -72,8 +64,8 @@ class KernelArrays(NamedTuple):
     ``invader_par``   (B, P_invader)      the invader part's parameter row
     ``disturbance``   (B, N, 4, M, 3)     amplitude, ω, φ per channel and component
     ``inputs``        (B, N, 2)           external inputs (``control`` forces/references)
-    ``env``           (B, 13)             :data:`ENV`: current, limits, safety, sensing
-    ``estimate``      (B, 11)             the invader estimate (``estimation.ESTIMATE``)
+    ``env``           (B, E)              :data:`usvhunt.options.ENV`: the options' slices
+    ``estimate``      (B, 11)             the invader estimate (``sensing.ESTIMATE``)
     ``noise``         (B, K, 2)           standard-normal draws of the position fixes
     ================  ==================  ==================================================
     """
@@ -147,7 +139,7 @@ class Rates(NamedTuple):
 
 
 N_STATE, N_SIGNALS, N_INVADER_SIGNALS = len(STATE), len(SIGNALS), len(INVADER_SIGNALS)
-N_INVADER_RECORD, N_GAINS, N_ENV = len(INVADER_RECORD), len(GAINS), len(ENV)
+N_INVADER_RECORD, N_GAINS = len(INVADER_RECORD), len(GAINS)
 N_STATS, N_STATUS, N_TOL, N_SLOT, N_NOMINAL = (
     len(STATS), len(STATUS), len(TOL), len(SLOT), len(NOMINAL),
 )  # fmt: skip

@@ -680,15 +680,18 @@ class Choice:
 class Option:
     """A built-in option part (disturbance, current, limits, safety, sensing, ...).
 
-    ``functions`` are its compiled functions (signatures in the defining module); ``lanes``
-    whether the lane kernel vectorises it; ``feature`` the name it adds to
+    ``parts`` are its compiled functions by role (``{"limit": saturate}``; each role's
+    signature is documented where the composer calls it, :mod:`usvhunt.engine.compose`);
+    ``lanes`` whether the lane kernel vectorises it; ``feature`` the name it adds to
     :attr:`usvhunt.scenario.Scenario.features` when on (None: off or plain paper);
-    ``covered_by`` the option whose kernel runs it (:attr:`KernelConfig.compiled`).
+    ``covered_by`` the option whose kernel runs it (:attr:`KernelConfig.covering`).
+    The option's declaration as a whole (scenario field, environment row, units, metrics)
+    is its module's :class:`usvhunt.options.OptionKind`.
     """
 
     kind: str
     name: str
-    functions: tuple
+    parts: dict[str, Callable]
     lanes: bool = True
     feature: str | None = None
     #: The option of the same kind whose compiled code runs this one, given this one's
@@ -696,10 +699,21 @@ class Option:
     #: to compile (docs/performance.md, "Compile latency").
     covered_by: str | None = None
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.parts, dict):
+            raise ConfigError(
+                f"option {self.kind}/{self.name}: parts must be a dict of role -> function, "
+                f"got {type(self.parts).__name__}"
+            )
+
     @property
     def key(self) -> str:
         """Names the option in kernel keys."""
         return self.name
+
+    def part(self, role: str) -> Callable | None:
+        """The compiled function of ``role``, or None where this option has none."""
+        return self.parts.get(role)
 
 
 #: The part kinds a user can bring, by the name they have in scenario files.

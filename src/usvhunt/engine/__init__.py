@@ -38,7 +38,6 @@ from functools import cache
 
 from .._jit import cache_writable
 from ..layout import (
-    ENV,
     GAINS,
     INVADER_RECORD,
     INVADER_SIGNALS,
@@ -49,6 +48,7 @@ from ..layout import (
     STATUS,
     TOL,
 )
+from ..options import ENV
 from . import lanes, rk4
 from .compose import KINEMATIC_TURN_RATE
 from .config import OPTIONS, Kernel, KernelConfig, lanes_supported
@@ -68,9 +68,9 @@ def build_kernel(config: KernelConfig | None = None) -> Kernel:
     """Compose and compile the closed loop for ``config`` (memoised per configuration).
 
     None builds the default :class:`KernelConfig`. The kernel is that of
-    ``config.compiled`` (:attr:`KernelConfig.compiled`), which several configurations share.
+    ``config.covering`` (:attr:`KernelConfig.covering`), which several configurations share.
     """
-    return _build((KernelConfig() if config is None else config).compiled)
+    return _build((KernelConfig() if config is None else config).covering)
 
 
 @cache

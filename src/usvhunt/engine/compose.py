@@ -15,9 +15,25 @@ One evaluation, in order:
    the sensing part gives what the hunters believe of the invader (:func:`make_invader`);
 2. per hunter: the hunting law's V_id and V̇_id, the ring errors (eq. (9)), the safety
    filter, the current compensation, the autopilot (or external inputs), the actuator
-   limits, the vessel part (eq. (2)) and the disturbance (:func:`make_hunter`).
+   limits, the vessel part (eq. (2)), the disturbance and the environmental loads
+   (:func:`make_hunter`).
 
-A choice is made by *which part is composed*, never by a flag tested inside the loop.
+A choice is made by *which part is composed*, never by a flag tested inside the loop. The
+options' parts are taken by role (:meth:`~usvhunt.parts.Option.part`), with these
+signatures:
+
+- ``flow(t, env) -> (cx, cy, cax, cay)`` (current): V_c [m/s] and dV_c/dt [m/s²];
+- ``believe(t, p, iout, est) -> (x, y, vx, vy, ax, ay)`` and ``fix(step, t, p, est, noise,
+  env)`` (sensing);
+- ``filter(i, others, ground, vdx, vdy, env) -> (vdx, vdy)`` (safety);
+- ``limit(τ1, τ3, e_u, e_ψ, τ1_max, τ3_max) -> (τ1, τ3, ż_u, ż_ψ, saturated)`` (limits);
+- ``rates(t, dist, i) -> (d_u, d_v, d_r, d_ψ)`` (disturbance): added to u̇, v̇, ṙ, ψ̇;
+- ``loads(t, i, x, y, ψ, cos ψ, sin ψ, u, v, r, vgx, vgy, env) -> (X, Y, N)``: body-frame
+  surge and sway force [N] and yaw moment [N·m] on hunter i from the environment (waves,
+  wind, ...). Any option may have one; the loads of every option on are summed and act
+  through the hull's diagonal model, u̇ += X/m11, v̇ += Y/m22, ṙ += N/m33 (the
+  :data:`~usvhunt.layout.NOMINAL` row). An option with a new kind of effect adds its role
+  here, at one call site.
 """
 
 from __future__ import annotations
@@ -28,7 +44,7 @@ from .. import _jit
 from ..control.autopilot import AutopilotOptions, make_autopilot, pid_track
 from ..geometry.planar import wrap_angle
 from ..geometry.trig import atan2, sincos
-from ..layout import LIMITS
+from ..options.limits import AT as LIMITS
 from .config import KernelConfig
 
 #: Heading alignment rate of kinematic (ideal-tracking) hunters, 1/s.
@@ -83,7 +99,7 @@ def make_drive(config: KernelConfig):
     """
     compensate = config.current == "compensated"
     control = _CONTROLS[config.control](config.autopilot)
-    limit = config.option("limits").functions[0]
+    limit = config.option("limits").part("limit")
     kinetics = config.vessel.compiled_kinetics
 
     def drive(
@@ -107,6 +123,33 @@ def make_drive(config: KernelConfig):
     return _jit.part(drive, key=config.key, inline=True)
 
 
+def _add_loads(first, second, key: str):
+    """The sum of two ``loads`` parts (X, Y, N), as one part."""
+
+    def loads(t, i, x, y, psi, c, s, u, v, r, vgx, vgy, env):
+        x1, y1, n1 = first(t, i, x, y, psi, c, s, u, v, r, vgx, vgy, env)
+        x2, y2, n2 = second(t, i, x, y, psi, c, s, u, v, r, vgx, vgy, env)
+        return x1 + x2, y1 + y2, n1 + n2
+
+    return _jit.part(loads, key=key, inline=True)
+
+
+def make_loads(config: KernelConfig):
+    """The summed ``loads`` parts of every option on in ``config``, or None if none has one.
+
+    ``loads(t, i, x, y, ψ, cos ψ, sin ψ, u, v, r, vgx, vgy, env) -> (X [N], Y [N], N [N·m])``
+    in the body frame of hunter i.
+    """
+    found = [(o, f) for o in config.options() if (f := o.part("loads")) is not None]
+    if not found:
+        return None
+    total, key = found[0][1], f"loads-{found[0][0].kind}-{found[0][0].name}"
+    for option, more in found[1:]:
+        key += f"+{option.kind}-{option.name}"
+        total = _add_loads(total, more, key)
+    return total
+
+
 def make_hunter(config: KernelConfig):
     """The right-hand side of one hunter, for ``config``; one function for both layouts.
 
@@ -127,8 +170,10 @@ def make_hunter(config: KernelConfig):
     """
     law = config.law.compiled_velocity
     errors = config.law.compiled_errors
-    disturb = config.option("disturbance").functions[0]
-    filt = config.option("safety").functions[0]
+    disturb = config.option("disturbance").part("rates")
+    filt = config.option("safety").part("filter")
+    loads = make_loads(config)
+    loaded = loads is not None  # build-time: no option with loads, no code
     # With perfect sensing the believed invader is the invader: the errors then take the
     # very values the law took, so LLVM computes the range and bearing once for both.
     truth = config.sensing == "truth"
@@ -160,6 +205,11 @@ def make_hunter(config: KernelConfig):
             nominal, inputs, i, env,
         )  # fmt: skip
         d_u, d_v, d_r, d_psi = disturb(t, dist, i)
+        if loaded:
+            fx, fy, fn = loads(t, i, x, y, psi, c, s, u, v, r, vgx, vgy, env)
+            du += fx / nominal[0]
+            dv += fy / nominal[1]
+            dr += fn / nominal[2]
         # Kinematics (1) plus the current: the ground velocity computed once per evaluation.
         rates = (vgx, vgy, r + d_psi, du + d_u, dv + d_v, dr + d_r, e_u, e_psi)
         return rates, (e_l, e_a, u_d, v_d, psi_d, tau1, tau3), saturated
@@ -182,9 +232,9 @@ def make_invader(config: KernelConfig):
     and get no fill (their code is unchanged).
     """
     rates = config.invader.compiled_rates
-    flow = config.option("current").functions[0]
+    flow = config.option("current").part("flow")
     varying = config.current != "none"
-    believe = config.option("sensing").functions[0]
+    believe = config.option("sensing").part("believe")
     fill = not config.invader.builtin  # build-time constant
 
     def invader(t, p, others, ipar, nominal, env, est, dp, io):

@@ -9,8 +9,6 @@ derived here from the parts, and nowhere else.
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal, NamedTuple, get_args
 
@@ -23,20 +21,23 @@ HunterModel = Literal["dynamic", "kinematic"]
 Control = Literal["law", "forces", "references"]
 
 
-def _option_parts() -> dict[str, dict[str, Option]]:
-    """``PARTS`` of every module of :mod:`usvhunt.options`, by module name (the option's kind)."""
-    return {
-        info.name: importlib.import_module(f"{options.__name__}.{info.name}").PARTS
-        for info in pkgutil.iter_modules(options.__path__)
-    }
-
-
 #: The option parts, by kind and name: each module of :mod:`usvhunt.options` is the kind
-#: it is named after, and its ``PARTS`` are the choices (in module-name order).
-OPTIONS: dict[str, dict[str, Option]] = _option_parts()
+#: it is named after, and its declared parts are the choices (in module-name order).
+OPTIONS: dict[str, dict[str, Option]] = {
+    name: dict(kind.parts) for name, kind in options.kinds().items()
+}
+
+
+def _with_option_fields(cls: type) -> type:
+    """Add one ``str`` field per option (its part name, off by default) before ``dataclass``."""
+    for name, kind in options.kinds().items():
+        cls.__annotations__[name] = "str"
+        setattr(cls, name, kind.off)
+    return cls
 
 
 @dataclass(frozen=True, kw_only=True)
+@_with_option_fields
 class KernelConfig:
     """Build-time composition of the closed loop.
 
@@ -48,11 +49,12 @@ class KernelConfig:
     The hunting errors are computed and recorded in every case.
     ``law``, ``vessel``, ``invader``: parts (:mod:`usvhunt.parts`) or their names
     (built-in short names such as ``"paper"``, ``"harmonic"``, ``"evasive"``, or
-    ``"module:attr"``). The options name the parts of :data:`OPTIONS`:
-    ``disturbance`` ``"none"``/``"multisine"``; ``current`` ``"none"``, ``"drift"`` (every
-    vessel drifts; the law ignores it) or ``"compensated"`` (the law subtracts it);
-    ``limits`` ``"none"``/``"saturate"``; ``safety`` ``"none"``/``"barrier"``; ``sensing``
-    ``"truth"``/``"kalman"``.
+    ``"module:attr"``). Every option of :mod:`usvhunt.options` is a field of its own name
+    (added from the options' declarations), naming one of its parts in :data:`OPTIONS`,
+    off by default: ``disturbance`` ``"none"``/``"multisine"``; ``current`` ``"none"``,
+    ``"drift"`` (every vessel drifts; the law ignores it) or ``"compensated"`` (the law
+    subtracts it); ``limits`` ``"none"``/``"saturate"``; ``safety`` ``"none"``/``"barrier"``;
+    ``sensing`` ``"truth"``/``"kalman"``; and so on.
     """
 
     hunter_model: HunterModel = "dynamic"
@@ -60,12 +62,7 @@ class KernelConfig:
     law: Any = "paper"
     vessel: Any = "paper"
     invader: Any = "harmonic"
-    disturbance: str = "none"
     autopilot: AutopilotOptions = field(default_factory=AutopilotOptions)
-    current: str = "none"
-    limits: str = "none"
-    safety: str = "none"
-    sensing: str = "truth"
 
     def __post_init__(self) -> None:
         check_choice("hunter_model", self.hunter_model, get_args(HunterModel))
@@ -84,9 +81,13 @@ class KernelConfig:
         """The option part of ``kind`` this configuration names."""
         return OPTIONS[kind][getattr(self, kind)]
 
+    def options(self) -> tuple[Option, ...]:
+        """The option parts this configuration names, in :data:`OPTIONS` order."""
+        return tuple(self.option(k) for k in OPTIONS)
+
     @property
-    def compiled(self) -> KernelConfig:
-        """The configuration whose kernel runs this one.
+    def covering(self) -> KernelConfig:
+        """The configuration whose kernel runs this one (itself where no option is covered).
 
         Each option that another covers (:attr:`~usvhunt.parts.Option.covered_by`) is
         replaced by it. Several configurations share one kernel this way (fewer to compile); what a
@@ -98,7 +99,7 @@ class KernelConfig:
     @property
     def parts(self) -> tuple[HuntingLaw | VesselModel | InvaderMotion | Option, ...]:
         """Every part of the composition: law, vessel, invader, then the options."""
-        return (self.law, self.vessel, self.invader, *(self.option(k) for k in OPTIONS))
+        return (self.law, self.vessel, self.invader, *self.options())
 
     @property
     def invader_model(self) -> str:
@@ -137,8 +138,8 @@ class KernelConfig:
         return "-".join(
             (
                 self.hunter_model, self.control, self.law.key, self.vessel.key,
-                self.invader.key, self.disturbance, a.kind, a.surge_reference, a.derivative,
-                self.current, self.limits, self.safety, self.sensing,
+                self.invader.key, a.kind, a.surge_reference, a.derivative,
+                *(o.key for o in self.options()),
             )
         )  # fmt: skip
 

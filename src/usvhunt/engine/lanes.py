@@ -21,7 +21,6 @@ import numpy as np
 
 from .. import _jit
 from ..layout import (
-    N_ENV,
     N_GAINS,
     N_INVADER_SIGNALS,
     N_NOMINAL,
@@ -30,6 +29,7 @@ from ..layout import (
     N_STATE,
     KernelArrays,
 )
+from ..options import N_ENV
 from .compose import ground_velocity, make_hunter, make_invader
 from .config import KernelConfig
 from .integrate import axpy, axpy_lanes, increment, rk4_combine_lanes
@@ -205,7 +205,7 @@ def make_run_block(config: KernelConfig, block: int):
     (:func:`usvhunt._jit.body`).
     """
     rates = make_block_rates(config)
-    fix = config.option("sensing").functions[1]
+    fix = config.option("sensing").part("fix")
     law_sample = config.law.compiled_sample
     memory = config.law.sample is not None  # build-time: no call for a law without memory
 

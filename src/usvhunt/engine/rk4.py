@@ -84,7 +84,7 @@ def make_entry_points(config: KernelConfig):
     puts them behind the checks of :mod:`.validate`.
     """
     rates = make_rates(config)
-    fix = config.option("sensing").functions[1]
+    fix = config.option("sensing").part("fix")
     law_sample = config.law.compiled_sample
     memory = config.law.sample is not None  # build-time: no call for a law without memory
     key = config.key

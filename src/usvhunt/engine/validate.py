@@ -21,7 +21,6 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..layout import (
-    N_ENV,
     N_GAINS,
     N_INPUTS,
     N_INVADER_RECORD,
@@ -33,8 +32,9 @@ from ..layout import (
     N_STATS,
     N_STATUS,
     N_TOL,
-    SENSE,
 )
+from ..options import N_ENV
+from ..options.sensing import AT as SENSE
 from .config import KernelConfig
 
 #: The largest absolute step index a kernel accepts (step0 + n_steps), far beyond any run
@@ -90,7 +90,7 @@ def make_validators(config: KernelConfig):
         _shape(k, "invader_par", a.invader_par, (b, n_invader), "(B, P), the invader's row")
         _shape(k, "disturbance", a.disturbance, (b, n, 4, None, 3), "(B, N, 4, M, 3)")
         _shape(k, "inputs", a.inputs, (b, n, N_INPUTS), "(B, N, 2)")
-        _shape(k, "env", a.env, (b, N_ENV), "(B, 13)")
+        _shape(k, "env", a.env, (b, N_ENV), f"(B, {N_ENV})")
         _shape(k, "estimate", a.estimate, (b, 11), "(B, 11)")
         _shape(k, "noise", a.noise, (b, None, 2), "(B, K, 2)")
         return b, n

@@ -25,8 +25,8 @@ from pydantic import ConfigDict
 
 from .._jit import part
 from ..errors import MAX_ANGLE, MAX_SPEED, check_bool, check_finite, check_nonnegative, set_checked
-from ..layout import CURRENT
 from ..parts import Option
+from . import OptionKind
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,7 +71,7 @@ def uniform_current(t, env):
     belongs in the invader's acceleration over ground (and, compensated, is taken out of
     the desired acceleration through the water), or V̇_id misses it.
     """
-    c = CURRENT
+    c = AT
     if env[c + 2] == 0.0 and env[c + 3] == 0.0:
         # Steady (or no) current: the same values without the sine and cosine, so that
         # still water costs nothing in this general part (it serves "none" too).
@@ -89,7 +89,28 @@ def uniform_current(t, env):
 #: ignores (``drift``); or one the law compensates (``compensated``).
 PARTS = {
     # Still water runs in the drift kernel with a zero current (measured: no cost).
-    "none": Option("current", "none", (), covered_by="drift"),
-    "drift": Option("current", "drift", (uniform_current,), feature="current"),
-    "compensated": Option("current", "compensated", (uniform_current,), feature="current"),
+    "none": Option("current", "none", {}, covered_by="drift"),
+    "drift": Option("current", "drift", {"flow": uniform_current}, feature="current"),
+    "compensated": Option("current", "compensated", {"flow": uniform_current}, feature="current"),
 }
+
+
+def _select(current: Current) -> str:
+    if not current.active:
+        return "none"
+    return "compensated" if current.compensate else "drift"
+
+
+OPTION = OptionKind(
+    name="current",
+    params=Current,
+    parts=PARTS,
+    select=_select,
+    env=tuple(f"current_{n}" for n in ("vx", "vy", "ax", "ay", "omega", "phase")),
+    env_row=lambda current, scenario: current.as_row(),
+    units={**dict.fromkeys(("vx", "vy", "ax", "ay"), "m/s"), "omega": "rad/s", "phase": "rad"},
+    metrics=lambda current, scenario, stats: {"current_compensated": current.compensate},
+    dynamic_only=True,
+)
+#: Offset of ``current_vx`` in the environment row.
+AT = OPTION.at

@@ -31,6 +31,7 @@ from ..errors import (
     set_checked,
 )
 from ..parts import Option
+from . import OptionKind
 
 CHANNELS = ("u", "v", "r", "psi")
 #: Most sine components per channel: the kernels sum all of them for every hunter at
@@ -128,6 +129,19 @@ def multisine_disturbance(t, d, i):
 #: The disturbance options. ``multisine`` runs in the per-scenario kernel only (its
 #: per-hunter tables are not laid out for the lane kernel).
 PARTS = {
-    "none": Option("disturbance", "none", (no_disturbance,)),
-    "multisine": Option("disturbance", "multisine", (multisine_disturbance,), lanes=False),
+    "none": Option("disturbance", "none", {"rates": no_disturbance}),
+    "multisine": Option("disturbance", "multisine", {"rates": multisine_disturbance}, lanes=False),
 }
+
+OPTION = OptionKind(
+    name="disturbance",
+    params=Disturbance,
+    parts=PARTS,
+    select=lambda disturbance: "multisine" if disturbance.active else "none",
+    units={
+        **dict.fromkeys(("u", "v"), "m/s^2"),
+        "r": "rad/s^2",
+        "psi": "rad/s",
+        **dict.fromkeys(("omega_min", "omega_max"), "rad/s"),
+    },
+)

@@ -16,6 +16,7 @@ from pydantic import ConfigDict
 from .._jit import part
 from ..errors import check_positive, set_checked
 from ..parts import Option
+from . import OptionKind
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -70,6 +71,30 @@ def saturate(tau1, tau3, e_u, e_psi, tau1_max, tau3_max):
 
 #: The actuator options: unlimited, or saturated with anti-windup.
 PARTS = {
-    "none": Option("limits", "none", (no_limits,)),
-    "saturate": Option("limits", "saturate", (saturate,), feature="limits"),
+    "none": Option("limits", "none", {"limit": no_limits}),
+    "saturate": Option("limits", "saturate", {"limit": saturate}, feature="limits"),
 }
+
+
+def _metrics(limits: Limits, scenario, stats) -> dict:
+    return {
+        "saturated_fraction": int(stats["saturated_steps"]) / (scenario.n_steps + 1),
+        "tau1_limit_N": limits.tau1,
+        "tau3_limit_Nm": limits.tau3,
+    }
+
+
+OPTION = OptionKind(
+    name="limits",
+    params=Limits,
+    parts=PARTS,
+    select=lambda limits: "saturate" if limits.active else "none",
+    env=("tau1_max", "tau3_max"),
+    env_row=lambda limits, scenario: limits.as_row(),
+    env_infinite=("tau1_max", "tau3_max"),  # an unlimited input
+    units={"tau1": "N", "tau3": "N m"},
+    metrics=_metrics,
+    dynamic_only=True,
+)
+#: Offset of ``tau1_max`` in the environment row (``tau3_max`` follows).
+AT = OPTION.at

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 from pydantic import ConfigDict
 
 from .._jit import part
 from ..errors import MAX_COORDINATE, ConfigError, check_nonnegative, check_positive, set_checked
-from ..layout import SAFETY
 from ..parts import Option
+from . import OptionKind
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -78,7 +79,7 @@ def barrier_filter(i, others, ground, vdx, vdy, env):
     0, 1);
     ``env`` the environment row (fields ``safety_radius``, ``safety_gamma``).
     """
-    radius, gamma = env[SAFETY], env[SAFETY + 1]
+    radius, gamma = env[AT], env[AT + 1]
     xi, yi = others[0, i], others[1, i]
     for j in range(others.shape[1]):
         if j == i:
@@ -100,6 +101,66 @@ def barrier_filter(i, others, ground, vdx, vdy, env):
 #: The safety options: off, or the barrier filter (it reads every other hunter, which the
 #: lane kernel does not vectorise: batches run on the per-scenario kernel by default).
 PARTS = {
-    "none": Option("safety", "none", (no_safety,)),
-    "barrier": Option("safety", "barrier", (barrier_filter,), lanes=False, feature="safety"),
+    "none": Option("safety", "none", {"filter": no_safety}),
+    "barrier": Option(
+        "safety", "barrier", {"filter": barrier_filter}, lanes=False, feature="safety"
+    ),
 }
+
+#: Up to this many hunters the start separation check forms every pair (numpy); beyond it
+#: a KD-tree finds the close pairs.
+PAIRWISE_MAX = 2000
+
+
+def check_separation(safety: Safety, scenario) -> None:
+    """No two hunters start closer than the safety radius (the barrier starts violated)."""
+    if not safety.active:
+        return
+    radius = safety.radius
+    xy = np.array([[h.x, h.y] for h in scenario.hunters])
+    if len(xy) < 2:
+        return
+    if len(xy) <= PAIRWISE_MAX:
+        # All pairs with numpy: scipy.spatial costs ~1 s to import, and the built-in
+        # `crossing` is checked when the package is imported.
+        i_all, j_all = np.triu_indices(len(xy), 1)
+        pairs = np.stack([i_all, j_all], axis=-1)
+    else:  # a KD-tree finds the close pairs without forming all N²/2
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(xy).query_pairs(radius, output_type="ndarray")
+    if pairs.size == 0:
+        return
+    dist = np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T)
+    close = dist < radius
+    if not close.any():
+        return
+    k = int(np.argmin(np.where(close, dist, np.inf)))
+    i, j = sorted(int(v) for v in pairs[k])
+    more = int(close.sum()) - 1
+    also = f" ({more} more pair(s) too close)" if more else ""
+    raise ConfigError(
+        f"hunters[{i}] and hunters[{j}] start {dist[k]:.3g} m apart, closer than the "
+        f"safety radius {radius!r} m{also}: the barrier filter cannot start violated; "
+        f"move them apart or reduce safety.radius"
+    )
+
+
+def _metrics(safety: Safety, scenario, stats) -> dict:
+    # The filter bends paths: how far the hunters sailed shows what it cost.
+    return {"path_length_m": stats["path_length"], "safety_radius_m": safety.radius}
+
+
+OPTION = OptionKind(
+    name="safety",
+    params=Safety,
+    parts=PARTS,
+    select=lambda safety: "barrier" if safety.active else "none",
+    env=("safety_radius", "safety_gamma"),
+    env_row=lambda safety, scenario: safety.as_row(),
+    units={"radius": "m", "gamma": "1/s"},
+    metrics=_metrics,
+    check=check_separation,
+)
+#: Offset of ``safety_radius`` in the environment row (``safety_gamma`` follows).
+AT = OPTION.at

@@ -31,8 +31,8 @@ from ..errors import (
     check_positive,
     set_checked,
 )
-from ..layout import SENSE
 from ..parts import Option
+from . import OptionKind
 
 #: Layout of one scenario's estimator row.
 ESTIMATE = ("t_fix", "x", "vx", "pxx", "pxv", "pvv", "y", "vy", "pyy", "pyv", "pvv_y")
@@ -127,13 +127,13 @@ def _axis(est, o, delta, z, q, r):
 @part
 def kalman_fix(step, t, p, est, noise, env):
     """At a fix step, fold the noisy position into the estimate (first fix initialises)."""
-    every = int(env[SENSE])
+    every = int(env[AT])
     if step % every != 0:
         return None
     k = step // every
     if k > 0 and t <= est[0]:
         return None  # this fix is already in (a run advanced in pieces repeats its first step)
-    sigma = env[SENSE + 1]
+    sigma = env[AT + 1]
     r = max(sigma * sigma, 1e-18)
     zx = p[0] + sigma * noise[k, 0]
     zy = p[1] + sigma * noise[k, 1]
@@ -144,8 +144,8 @@ def kalman_fix(step, t, p, est, noise, env):
         est[6], est[7], est[8], est[9], est[10] = zy, 0.0, r, 0.0, prior
         return None
     delta = t - est[0]
-    _axis(est, 1, delta, zx, env[SENSE + 2], r)
-    _axis(est, 6, delta, zy, env[SENSE + 2], r)
+    _axis(est, 1, delta, zx, env[AT + 2], r)
+    _axis(est, 6, delta, zy, env[AT + 2], r)
     est[0] = t
     return None
 
@@ -160,8 +160,52 @@ def initial_estimate() -> np.ndarray:
 #: hunters believe of the invader (x, y, vx, vy, ax, ay); ``fix(step, t, p, est, noise,
 #: env)`` folds a measurement into the estimate at a step point.
 PARTS = {
-    "truth": Option("sensing", "truth", (true_invader, no_fix)),
+    "truth": Option("sensing", "truth", {"believe": true_invader, "fix": no_fix}),
     "kalman": Option(
-        "sensing", "kalman", (estimated_invader, kalman_fix), lanes=False, feature="sensing"
+        "sensing",
+        "kalman",
+        {"believe": estimated_invader, "fix": kalman_fix},
+        lanes=False,
+        feature="sensing",
     ),
 }
+
+
+def _check(sensing: Sensing, scenario) -> None:
+    """A fix period that is a whole number of steps and no longer than the run."""
+    if sensing.kind != "kalman":
+        return
+    try:
+        sensing.every(scenario.dt)
+    except ConfigError as exc:
+        raise ConfigError(str(exc)) from None
+    if sensing.period > scenario.t_final:
+        raise ConfigError(
+            f"sensing.period ({sensing.period!r} s) is longer than the run "
+            f"(t_final = {scenario.t_final!r} s)"
+        )
+
+
+def _row(sensing: Sensing, scenario) -> list[float]:
+    if sensing.kind != "kalman":
+        return [0.0, 0.0, 0.0]
+    return [sensing.every(scenario.dt), sensing.noise, sensing.process_noise]
+
+
+def _metrics(sensing: Sensing, scenario, stats) -> dict:
+    return {"sensing_noise_m": sensing.noise, "sensing_period_s": sensing.period}
+
+
+OPTION = OptionKind(
+    name="sensing",
+    params=Sensing,
+    parts=PARTS,
+    select=lambda sensing: sensing.kind,
+    env=("sense_every", "sense_sigma", "sense_q"),
+    env_row=_row,
+    units={"period": "s", "noise": "m", "process_noise": "m^2/s^3"},
+    metrics=_metrics,
+    check=_check,
+)
+#: Offset of ``sense_every`` in the environment row (``sense_sigma``, ``sense_q`` follow).
+AT = OPTION.at

@@ -53,7 +53,8 @@ from ..invaders.motion import (
     Invader,
     SinusoidalVelocity,
 )
-from ..layout import ENV, SENSE, SLOT
+from ..layout import SLOT
+from ..options import kinds as option_kinds
 from ..options.current import Current
 from ..options.disturbance import Disturbance
 from ..options.limits import Limits
@@ -67,9 +68,6 @@ from ..parts import Choice, look_in, resolve
 MAX_STEPS = 100_000_000
 #: Measured engine throughput used for that estimate [vehicle-steps/s] (B = 1, one thread).
 ENGINE_THROUGHPUT = 2.5e6
-#: Up to this many hunters the safety radius check forms every pair (numpy); beyond it a
-#: KD-tree finds the close ones.
-PAIRWISE_MAX = 2000
 #: Largest scenario file read [bytes]; a twelve-hunter file is ~3 kB.
 MAX_FILE_BYTES = 16 * 2**20
 
@@ -185,16 +183,22 @@ _PART_TYPES: dict[str, type | tuple[type, ...]] = {
     "autopilot": AutopilotOptions,
     "law": Choice,
     "vessel": (VesselParams, Choice),
-    "disturbance": Disturbance,
     "settling": Settling,
-    "current": Current,
-    "limits": Limits,
-    "safety": Safety,
-    "sensing": Sensing,
+    # and every option's parameter dataclass (usvhunt.options)
+    **{name: kind.params for name, kind in option_kinds().items()},
 }
 
 
+def _with_option_fields(cls: type) -> type:
+    """Add one field per option (its parameters, off by default) before ``dataclass``."""
+    for name, kind in option_kinds().items():
+        cls.__annotations__[name] = kind.params
+        setattr(cls, name, field(default_factory=kind.params))
+    return cls
+
+
 @dataclass(frozen=True, kw_only=True)
+@_with_option_fields
 class Scenario:
     """A complete, validated simulation set-up.
 
@@ -204,12 +208,14 @@ class Scenario:
     is stored resolved. ``ring_rate`` ω [rad/s] rotates all slots,
     α_id(t) = α_id(0) + ω t (0: the paper's fixed ring). ``hunter_model`` ``"kinematic"``
     replaces vessel and autopilot by ideal velocity tracking. ``slot_assignment``
-    ``"optimal"`` matches hunters to slots by least total travel. ``current``, ``limits``,
-    ``safety`` and ``sensing`` are off by default; with a safety radius, no two hunters may
-    start closer than it. ``law`` is the hunting law, a :class:`~usvhunt.parts.Choice` of
-    kind ``"law"`` (the paper's by default, its k from ``gains``); ``vessel`` the paper's
-    hull (:class:`VesselParams`) or a ``Choice`` of kind ``"vessel"``; a user's invader
-    motion is a ``Choice`` of kind ``"invader"`` as ``invader.velocity``.
+    ``"optimal"`` matches hunters to slots by least total travel. Every option of
+    :mod:`usvhunt.options` is a field of its own name holding its parameters (``current``,
+    ``disturbance``, ``limits``, ``safety``, ``sensing``, ...), off by default; with a
+    safety radius, no two hunters may start closer than it. ``law`` is the hunting law, a
+    :class:`~usvhunt.parts.Choice` of kind ``"law"`` (the paper's by default, its k from
+    ``gains``); ``vessel`` the paper's hull (:class:`VesselParams`) or a ``Choice`` of kind
+    ``"vessel"``; a user's invader motion is a ``Choice`` of kind ``"invader"`` as
+    ``invader.velocity``.
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid", arbitrary_types_allowed=True)
@@ -225,16 +231,11 @@ class Scenario:
     autopilot: AutopilotOptions = field(default_factory=AutopilotOptions)
     law: Choice = field(default_factory=lambda: Choice("law", "paper"))
     vessel: VesselParams = field(default_factory=VesselParams)
-    disturbance: Disturbance = field(default_factory=Disturbance)
     ring_phase: float = 0.0
     ring_rate: float = 0.0
     hunter_model: HunterModel = "dynamic"
     settling: Settling = field(default_factory=Settling)
     slot_assignment: SlotAssignment = "index"
-    current: Current = field(default_factory=Current)
-    limits: Limits = field(default_factory=Limits)
-    safety: Safety = field(default_factory=Safety)
-    sensing: Sensing = field(default_factory=Sensing)
 
     def __post_init__(self) -> None:
         self._check_types()
@@ -246,20 +247,12 @@ class Scenario:
                 f"hunters[{missing[0]}].alpha_d: give alpha_d for every hunter or for none "
                 f"(none spaces them evenly)"
             )
-        if self.sensing.kind == "kalman":
-            try:
-                self.sensing.every(self.dt)
-            except ConfigError as exc:
-                raise ConfigError(str(exc)) from None
-            if self.sensing.period > self.t_final:
-                raise ConfigError(
-                    f"sensing.period ({self.sensing.period!r} s) is longer than the run "
-                    f"(t_final = {self.t_final!r} s)"
-                )
-        if self.hunter_model == "kinematic" and (self.limits.active or self.current.active):
+        chosen = self.option_parts()
+        dynamic = [n for n, k in option_kinds().items() if k.dynamic_only and chosen[n] != k.off]
+        if self.hunter_model == "kinematic" and dynamic:
             raise ConfigError(
                 "hunter_model: 'kinematic' (ideal tracking) has no actuators or hull to drift; "
-                "drop limits/current or use 'dynamic'"
+                f"drop {'/'.join(dynamic)} or use 'dynamic'"
             )
         for i, h in enumerate(self.hunters):
             dist = math.hypot(self.invader.x - h.x, self.invader.y - h.y)
@@ -268,8 +261,9 @@ class Scenario:
                     f"hunters[{i}] starts on the invader (x={h.x!r}, y={h.y!r}, distance "
                     f"{dist:.3g} m): its bearing to the invader is undefined"
                 )
-        if self.safety.active:
-            self._check_separation()
+        for name, kind in option_kinds().items():
+            if kind.check is not None:
+                kind.check(getattr(self, name), self)
 
     def _check_types(self) -> None:
         """Every field of the right type (the Python API gets no pydantic), normalised."""
@@ -327,37 +321,6 @@ class Scenario:
         every = check_integer("record_every", self.record_every, 1, n)
         set_checked(self, "record_every", every)
 
-    def _check_separation(self) -> None:
-        """No two hunters start closer than the safety radius (the barrier starts violated)."""
-        radius = self.safety.radius
-        xy = np.array([[h.x, h.y] for h in self.hunters])
-        if len(xy) < 2:
-            return
-        if len(xy) <= PAIRWISE_MAX:
-            # All pairs with numpy: scipy.spatial costs ~1 s to import, and the built-in
-            # `crossing` is checked when the package is imported.
-            i_all, j_all = np.triu_indices(len(xy), 1)
-            pairs = np.stack([i_all, j_all], axis=-1)
-        else:  # a KD-tree finds the close pairs without forming all N²/2
-            from scipy.spatial import cKDTree
-
-            pairs = cKDTree(xy).query_pairs(radius, output_type="ndarray")
-        if pairs.size == 0:
-            return
-        dist = np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T)
-        close = dist < radius
-        if not close.any():
-            return
-        k = int(np.argmin(np.where(close, dist, np.inf)))
-        i, j = sorted(int(v) for v in pairs[k])
-        more = int(close.sum()) - 1
-        also = f" ({more} more pair(s) too close)" if more else ""
-        raise ConfigError(
-            f"hunters[{i}] and hunters[{j}] start {dist[k]:.3g} m apart, closer than the "
-            f"safety radius {radius!r} m{also}: the barrier filter cannot start violated; "
-            f"move them apart or reduce safety.radius"
-        )
-
     @property
     def n_steps(self) -> int:
         """Number of RK4 steps, t_final / dt."""
@@ -393,14 +356,13 @@ class Scenario:
         return angles[assign_slots(starts, slots)]
 
     def env_row(self) -> np.ndarray:
-        """The kernels' environment row (layout.ENV): current, limits, safety, sensing."""
-        row = np.zeros(len(ENV))
-        row[:SENSE] = [*self.current.as_row(), *self.limits.as_row(), *self.safety.as_row()]
-        if self.sensing.kind == "kalman":
-            row[SENSE : SENSE + 3] = [
-                self.sensing.every(self.dt), self.sensing.noise, self.sensing.process_noise,
-            ]  # fmt: skip
-        return row
+        """The kernels' environment row (layout.ENV): every option's slice, in order."""
+        values = [v for n, k in option_kinds().items() for v in k.row(getattr(self, n), self)]
+        return np.array(values, dtype=float)
+
+    def option_parts(self) -> dict[str, str]:
+        """The part each option's parameters select, by option name (``"none"`` when off)."""
+        return {name: kind.choose(getattr(self, name)) for name, kind in option_kinds().items()}
 
     @property
     def vessel_choice(self) -> Choice:
@@ -425,20 +387,13 @@ class Scenario:
 
     def kernel_config(self) -> KernelConfig:
         """Which compiled parts this scenario needs."""
-        current = "none"
-        if self.current.active:
-            current = "compensated" if self.current.compensate else "drift"
         return KernelConfig(
             hunter_model=self.hunter_model,
             law=self.law.part,
             vessel=self.vessel_choice.part,
             invader=self.invader.motion,
-            disturbance="multisine" if self.disturbance.active else "none",
             autopilot=self.autopilot,
-            current=current,
-            limits="saturate" if self.limits.active else "none",
-            safety="barrier" if self.safety.active else "none",
-            sensing=self.sensing.kind,
+            **self.option_parts(),
         )
 
     def with_gains(self, gains: Gains | str) -> Scenario:
@@ -787,7 +742,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
 
 #: Optional parts left out of :func:`scenario_to_toml` when switched off and at their
 #: defaults (they then load back equal); each is named in the file's header comment.
-_OPTIONAL_PARTS = ("law", "disturbance", "current", "limits", "safety", "sensing")
+_OPTIONAL_PARTS = ("law", *option_kinds())
 #: Hunter fields left out when exactly +0.0: a start at rest.
 _REST_FIELDS = ("u", "v", "r")
 #: Fields in radians, by (table, key): written with a trailing comment in degrees.
@@ -798,8 +753,9 @@ _ANGLES = {
     ("invader", "heading"),
     ("invader.velocity", "phx"),
     ("invader.velocity", "phy"),
-    ("current", "phase"),
     ("settling", "bearing"),
+    # and every option's angles (its fields of unit "rad")
+    *((n, key) for n, k in option_kinds().items() for key, u in k.units.items() if u == "rad"),
 }
 #: Units of the other fields, by table: written as a trailing comment.
 _UNITS = {
@@ -822,17 +778,9 @@ _UNITS = {
         **dict.fromkeys(("d11", "d22"), "kg/s"),
         "d33": "kg m^2/s",
     },
-    "disturbance": {
-        **dict.fromkeys(("u", "v"), "m/s^2"),
-        "r": "rad/s^2",
-        "psi": "rad/s",
-        **dict.fromkeys(("omega_min", "omega_max"), "rad/s"),
-    },
     "settling": {"distance": "m", "hold": "s"},
-    "current": {**dict.fromkeys(("vx", "vy", "ax", "ay"), "m/s"), "omega": "rad/s"},
-    "limits": {"tau1": "N", "tau3": "N m"},
-    "safety": {"radius": "m", "gamma": "1/s"},
-    "sensing": {"period": "s", "noise": "m", "process_noise": "m^2/s^3"},
+    # and every option's units (its declaration)
+    **{n: {key: u for key, u in k.units.items() if u != "rad"} for n, k in option_kinds().items()},
 }
 
 

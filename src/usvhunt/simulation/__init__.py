@@ -46,13 +46,10 @@ from ..errors import (
     check_positive,
 )
 from ..layout import (
-    ENV,
     GAINS,
     INVADER_RECORD,
     INVADER_SIGNALS,
-    LIMITS,
     NOMINAL,
-    SENSE,
     SIGNALS,
     SLOT,
     STATE,
@@ -64,6 +61,9 @@ from ..layout import (
     Records,
     Span,
 )
+from ..options import ENV
+from ..options import kinds as option_kinds
+from ..options.sensing import AT as SENSE
 from ..options.sensing import ESTIMATE, initial_estimate
 from ..output import atomic_path
 from ..parts import Choice, pack_row
@@ -343,11 +343,19 @@ _SHAPES = {
     "inputs": ("B", "N", engine.N_INPUTS), "env": ("B", len(ENV)),
     "estimate": ("B", len(ESTIMATE)), "noise": ("B", "K", 2),
 }  # fmt: skip
-#: Fields that must hold finite numbers (``env`` but for its actuator limits, +inf when
-#: off; ``invader_par`` too, but for its heading column, which is NaN when the heading
-#: follows the course; ``estimate`` is NaN before the first fix).
+#: Fields that must hold finite numbers (``env`` but for the entries its options declare
+#: may be +inf, e.g. an actuator limit that is off; ``invader_par`` too, but for its
+#: heading column, which is NaN when the heading follows the course; ``estimate`` is NaN
+#: before the first fix).
 _FINITE = ("hunters", "invader", "vessel", "nominal", "slots", "law", "gains", "disturbance",
            "inputs", "env", "noise")  # fmt: skip
+
+
+def _env_infinite() -> np.ndarray:
+    """Columns of the environment row that may be +inf (the options' ``env_infinite``)."""
+    return np.array(
+        [e in k.env_infinite for k in option_kinds().values() for e in k.env], dtype=bool
+    )
 
 
 def _first_bad(name: str, a: np.ndarray, bad: np.ndarray) -> ConfigError:
@@ -410,8 +418,8 @@ def check_arrays(config: KernelConfig, arrays: Any, *, values: bool = True) -> t
     for name in _FINITE:
         a = getattr(arrays, name)
         bad = ~np.isfinite(a)
-        if name == "env":  # no actuator limit is +inf
-            bad[:, LIMITS : LIMITS + 2] &= ~(a[:, LIMITS : LIMITS + 2] == np.inf)
+        if name == "env":  # e.g. no actuator limit is +inf
+            bad &= ~(_env_infinite() & (a == np.inf))
         if bad.any():
             raise _first_bad(name, a, bad)
     bad = ~np.isfinite(p)
@@ -1017,8 +1025,9 @@ def simulate(
     check_run_size(
         batch=1, hunters=scenario.n_hunters, n_steps=n, record_every=every, input_bytes=tables
     )
+    config = scenario.kernel_config()  # once: resolving the parts is not free
     out = run_batch(
-        scenario.kernel_config(),
+        config,
         scenario_arrays(scenario),
         dt=scenario.dt,
         n_steps=scenario.n_steps,
@@ -1026,7 +1035,7 @@ def simulate(
         tol=(scenario.settling.distance, scenario.settling.bearing, scenario.settling.hold),
         piece_steps=piece_steps,
     )
-    reason = failure_reason(out.status[0], scenario.dt, scenario.kernel_config())
+    reason = failure_reason(out.status[0], scenario.dt, config)
     if reason is not None:
         code, step, vehicle = (int(v) for v in out.status[0, :3])
         raise SimulationDiverged(

@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import ConfigError, check_integer, check_nonnegative, check_positive
 from ..geometry.planar import wrap
 from ..layout import SIGNALS, STATS, STATUS
+from ..options import kinds as option_kinds
 
 #: Keys of metrics.json every run has, in order (:func:`feature_metrics` adds the keys of
 #: the options a scenario switches on). Units are in :data:`METRIC_UNITS`.
@@ -357,21 +358,15 @@ def _feature_metrics(sc, stats: dict[str, float], status: dict[str, float]) -> d
         extra["captured"] = captured
         extra["capture_time_s"] = capture_step * sc.dt if captured else None
         extra["capture_hold_s"] = sc.settling.hold
-    if "limits" in features:
-        extra["saturated_fraction"] = int(stats["saturated_steps"]) / (sc.n_steps + 1)
-        extra["tau1_limit_N"] = sc.limits.tau1
-        extra["tau3_limit_Nm"] = sc.limits.tau3
     if sc.ring_rate != 0.0:
         extra["ring_rate_rad_per_s"] = sc.ring_rate
-    if "ring" in features or "safety" in features or sc.ring_rate != 0.0:
+    if "ring" in features or sc.ring_rate != 0.0:
         extra["path_length_m"] = stats["path_length"]
-    if "safety" in features:
-        extra["safety_radius_m"] = sc.safety.radius
-    if "sensing" in features:
-        extra["sensing_noise_m"] = sc.sensing.noise
-        extra["sensing_period_s"] = sc.sensing.period
-    if "current" in features:
-        extra["current_compensated"] = sc.current.compensate
+    # Each option that is on adds what its declaration names (usvhunt.options.OptionKind).
+    chosen = sc.option_parts()
+    for name, kind in option_kinds().items():
+        if kind.metrics is not None and chosen[name] != kind.off:
+            extra.update(kind.metrics(getattr(sc, name), sc, stats))
     return {k: _plain(v) for k, v in extra.items()}
 
 
