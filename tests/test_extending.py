@@ -1,10 +1,14 @@
 """docs/extending.md: every code block runs, top to bottom, in a fresh directory, and the
-output it shows is the output the code prints."""
+output it shows is the output the code prints. The section "Add an option" runs in a copy
+of the package with only the file it writes added."""
 
 from __future__ import annotations
 
+import os
 import re
 import shlex
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -16,8 +20,14 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "extending.md"
 FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
 
 
-def blocks() -> list[tuple[str, str]]:
-    return [(m.group(1), m.group(2)) for m in FENCE.finditer(DOC.read_text("utf-8"))]
+OPTION_SECTION = "## 7. Add an option"
+
+
+def blocks(option: bool = False) -> list[tuple[str, str]]:
+    """The code blocks before the option section, or (``option``) those of that section."""
+    before, _, after = DOC.read_text("utf-8").partition(OPTION_SECTION)
+    text = after.partition("\n## ")[0] if option else before
+    return [(m.group(1), m.group(2)) for m in FENCE.finditer(text)]
 
 
 def test_the_law_takes_at_most_40_lines():
@@ -57,3 +67,35 @@ def test_every_code_block_runs(tmp_path, monkeypatch, capsys):
         sys.modules.pop("my_laws", None)
     assert (tmp_path / "results/spaced/metrics.json").is_file()
     assert (tmp_path / "results/laws/runs.parquet").is_file()
+
+
+@pytest.mark.slow
+def test_add_an_option_in_one_file(tmp_path):
+    """The option section's module, dropped into a pristine copy of the package, is a new
+    option end to end (scenario field, TOML, kernel, metrics) with no other file changed."""
+    import usvhunt
+
+    package = Path(usvhunt.__file__).parent
+    copy = tmp_path / "pkg"
+    shutil.copytree(package, copy / "usvhunt", ignore=shutil.ignore_patterns("__pycache__"))
+    kinds = [k for k, _ in blocks(option=True)]
+    assert kinds == ["python", "python", "text"], kinds
+    (_, module), (_, code), (_, shown) = blocks(option=True)
+    first = module.partition("\n")[0]
+    assert first == "# file: src/usvhunt/options/fouling.py"
+    (copy / "usvhunt/options/fouling.py").write_text(module, encoding="utf-8")
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(copy),
+        "NUMBA_CACHE_DIR": str(tmp_path / "cache"),  # the copy's parts compile afresh
+    }
+    run = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+        timeout=900,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert run.stdout == shown, f"the page shows\n{shown}\nthe code printed\n{run.stdout}"
+    # the option was this copy's (not the installed package's), and changes the run
+    assert "fouled: final" in run.stdout and (tmp_path / "fouled.toml").is_file()
+    none, fouled = run.stdout.splitlines()[:2]
+    assert none.split(":")[1] != fouled.split(":")[1]

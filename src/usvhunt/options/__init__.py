@@ -43,7 +43,9 @@ class OptionKind:
     ``env_infinite``: those of them that may be +inf (an unlimited actuator).
     ``units``: the unit of each parameter field (``"rad"`` for angles: the TOML writer
     adds degrees); ``metrics(params, scenario, stats) -> dict``: what the option adds to
-    ``metrics.json`` when it is on (``stats`` the named :data:`~usvhunt.layout.STATS` row);
+    ``metrics.json`` when it is on (``stats`` the named :data:`~usvhunt.layout.STATS` row),
+    each new key's unit and type in ``metric_keys`` (``{"key": ("m", "float")}``; types as
+    :data:`usvhunt.simulation.metrics.METRIC_KINDS`);
     ``check(params, scenario)``: checks that need the whole scenario (raise ConfigError);
     ``dynamic_only``: whether the option needs dynamic hunters (a hull, actuators) when on.
     """
@@ -57,6 +59,7 @@ class OptionKind:
     env_infinite: tuple[str, ...] = ()
     units: Mapping[str, str] = field(default_factory=dict)
     metrics: Callable[[Any, Any, Mapping[str, float]], dict[str, Any]] | None = None
+    metric_keys: Mapping[str, tuple[str, str]] = field(default_factory=dict)
     check: Callable[[Any, Any], None] | None = None
     dynamic_only: bool = False
 

@@ -110,6 +110,7 @@ OPTION = OptionKind(
     env_row=lambda current, scenario: current.as_row(),
     units={**dict.fromkeys(("vx", "vy", "ax", "ay"), "m/s"), "omega": "rad/s", "phase": "rad"},
     metrics=lambda current, scenario, stats: {"current_compensated": current.compensate},
+    metric_keys={"current_compensated": ("", "bool")},
     dynamic_only=True,
 )
 #: Offset of ``current_vx`` in the environment row.

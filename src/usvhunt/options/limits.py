@@ -94,6 +94,11 @@ OPTION = OptionKind(
     env_infinite=("tau1_max", "tau3_max"),  # an unlimited input
     units={"tau1": "N", "tau3": "N m"},
     metrics=_metrics,
+    metric_keys={
+        "saturated_fraction": ("", "float"),
+        "tau1_limit_N": ("N", "float"),
+        "tau3_limit_Nm": ("N m", "float"),
+    },
     dynamic_only=True,
 )
 #: Offset of ``tau1_max`` in the environment row (``tau3_max`` follows).

@@ -160,6 +160,7 @@ OPTION = OptionKind(
     env_row=lambda safety, scenario: safety.as_row(),
     units={"radius": "m", "gamma": "1/s"},
     metrics=_metrics,
+    metric_keys={"safety_radius_m": ("m", "float")},  # path_length_m is a general metric
     check=check_separation,
 )
 #: Offset of ``safety_radius`` in the environment row (``safety_gamma`` follows).

@@ -205,6 +205,7 @@ OPTION = OptionKind(
     env_row=_row,
     units={"period": "s", "noise": "m", "process_noise": "m^2/s^3"},
     metrics=_metrics,
+    metric_keys={"sensing_noise_m": ("m", "float"), "sensing_period_s": ("s", "float")},
     check=_check,
 )
 #: Offset of ``sense_every`` in the environment row (``sense_sigma``, ``sense_q`` follow).

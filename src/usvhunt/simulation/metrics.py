@@ -71,15 +71,10 @@ METRIC_UNITS = {
     "captured": "",
     "capture_time_s": "s",
     "capture_hold_s": "s",
-    "saturated_fraction": "",
-    "tau1_limit_N": "N",
-    "tau3_limit_Nm": "N m",
     "path_length_m": "m",
     "ring_rate_rad_per_s": "rad/s",
-    "safety_radius_m": "m",
-    "sensing_noise_m": "m",
-    "sensing_period_s": "s",
-    "current_compensated": "",
+    # and what each option adds (its declaration's metric_keys)
+    **{k: unit for kind in option_kinds().values() for k, (unit, _) in kind.metric_keys.items()},
 }
 
 #: The type of every key's value, as a sweep's table stores it (one column per key):
@@ -112,15 +107,9 @@ METRIC_KINDS = {
     "captured": "bool",
     "capture_time_s": "float",
     "capture_hold_s": "float",
-    "saturated_fraction": "float",
-    "tau1_limit_N": "float",
-    "tau3_limit_Nm": "float",
     "path_length_m": "float",
     "ring_rate_rad_per_s": "float",
-    "safety_radius_m": "float",
-    "sensing_noise_m": "float",
-    "sensing_period_s": "float",
-    "current_compensated": "bool",
+    **{k: typ for kind in option_kinds().values() for k, (_, typ) in kind.metric_keys.items()},
 }
 
 
