@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from usvhunt.engine import LANES, KernelConfig, build_kernel, lanes_supported
+from usvhunt.engine import LANES, OPTIONS, KernelConfig, build_kernel, lanes_supported
 from usvhunt.errors import ConfigError
 from usvhunt.scenario import BUILTINS, get_scenario
 from usvhunt.simulation import (
@@ -60,6 +60,9 @@ def test_the_lane_builtins_cover_every_lane_option():
     configs = {get_scenario(n).kernel_config() for n in LANE_BUILTINS}
     assert {c.current for c in configs} == {"none", "drift", "compensated"}
     assert {c.limits for c in configs} == {"none", "saturate"}
+    assert {c.waves for c in configs} == {"none", "jonswap"}
+    for kind, parts in OPTIONS.items():  # every option part that vectorises, by a built-in
+        assert {getattr(c, kind) for c in configs} == {n for n, p in parts.items() if p.lanes}
 
 
 @pytest.mark.parametrize("name", LANE_BUILTINS)

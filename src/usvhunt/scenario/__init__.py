@@ -60,6 +60,7 @@ from ..options.disturbance import Disturbance
 from ..options.limits import Limits
 from ..options.safety import Safety
 from ..options.sensing import Sensing
+from ..options.waves import Waves
 from ..parts import Choice, look_in, resolve
 
 #: Most RK4 steps (t_final / dt) a scenario may have. At the engine's measured ~2.5e6
@@ -1030,6 +1031,14 @@ def _beyond_builtins() -> tuple[Scenario, ...]:
             name="current-compensated",
             description="The current scenario with the current fed into the law.",
             current=Current(vx=0.1, vy=-0.08, compensate=True),
+        ),
+        replace(
+            tuned,
+            name="waves",
+            description="paper-constant (tuned) in a JONSWAP beam sea, H_s = 0.03 m, T_p = 1 s "
+            "(model scale), travelling towards +y: first-order Froude-Krylov loads and mean "
+            "drift on each hull.",
+            waves=Waves(hs=0.03, tp=1.0, direction=math.pi / 2, seed=7),
         ),
         replace(
             tuned,
