@@ -41,8 +41,12 @@ def main() -> int:
     from usvhunt.errors import ConfigError
     from usvhunt.scenario import BUILTINS
 
+    old_builtins = importlib.import_module("usvhunt_old.scenario").BUILTINS
     differing = 0
     for name, sc in BUILTINS.items():
+        if name not in old_builtins:
+            print(f"{name:<36} new in this checkout (nothing to compare)")
+            continue
         variants = [(None, "dynamic")]
         if sc.gains_label != "tuned":
             variants.append(("tuned", "dynamic"))

@@ -61,6 +61,7 @@ from ..options.limits import Limits
 from ..options.safety import Safety
 from ..options.sensing import Sensing
 from ..options.waves import Waves
+from ..options.wind import Wind
 from ..parts import Choice, look_in, resolve
 
 #: Most RK4 steps (t_final / dt) a scenario may have. At the engine's measured ~2.5e6
@@ -1039,6 +1040,13 @@ def _beyond_builtins() -> tuple[Scenario, ...]:
             "(model scale), travelling towards +y: first-order Froude-Krylov loads and mean "
             "drift on each hull.",
             waves=Waves(hs=0.03, tp=1.0, direction=math.pi / 2, seed=7),
+        ),
+        replace(
+            tuned,
+            name="wind",
+            description="paper-constant (tuned) in a 3 m/s beam wind towards +y with Harris "
+            "gusts: wind loads from projected areas and Fossen's small-craft coefficients.",
+            wind=Wind(speed=3.0, direction=math.pi / 2, seed=7),
         ),
         replace(
             tuned,
