@@ -19,13 +19,21 @@ import time
 import numpy as np
 
 
-def _in_layout_of(sim, arrays):
+def _env_width(pkg: str) -> int:
+    """Width of the package's environment row (in ``layout`` before the options declared it)."""
+    env = getattr(importlib.import_module(f"{pkg}.layout"), "ENV", None)
+    return len(env if env is not None else importlib.import_module(f"{pkg}.options").ENV)
+
+
+def _in_layout_of(sim, arrays, env_width):
     """``arrays`` (this checkout's layout) as the other package's ``BatchArrays`` takes them.
 
     Before the typed bundle (issue #10) the arrays had no ``nominal`` row, ``slots`` had two
-    columns and ``law`` held (k, ring rate).
+    columns and ``law`` held (k, ring rate). The environment row grows as options are added
+    at its end, so an older package takes its first ``env_width`` entries.
     """
     fields = arrays._asdict()
+    fields["env"] = fields["env"][:, :env_width]
     cls = sim.BatchArrays
     names = getattr(cls, "_fields", None) or list(cls.__dataclass_fields__)
     if "nominal" not in names:
@@ -52,7 +60,7 @@ def main() -> None:
     for name, pkg in (("old", "usvhunt_old"), ("new", "usvhunt")):
         sim = importlib.import_module(f"{pkg}.simulation")
         eng = importlib.import_module(f"{pkg}.engine")
-        impls[name] = (sim, eng.KernelConfig(), _in_layout_of(sim, arrays))
+        impls[name] = (sim, eng.KernelConfig(), _in_layout_of(sim, arrays, _env_width(pkg)))
     kw = {"dt": 0.01, "record_every": None, "parallel": args.threads > 1}
     kw["threads"] = args.threads
     for sim, config, arr in impls.values():

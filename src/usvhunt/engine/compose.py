@@ -44,7 +44,9 @@ from .. import _jit
 from ..control.autopilot import AutopilotOptions, make_autopilot, pid_track
 from ..geometry.planar import wrap_angle
 from ..geometry.trig import atan2, sincos
+from ..options import kinds as option_kinds
 from ..options.limits import AT as LIMITS
+from ..options.limits import OPTION as LIMITS_OPTION
 from .config import KernelConfig
 
 #: Heading alignment rate of kinematic (ideal-tracking) hunters, 1/s.
@@ -148,6 +150,24 @@ def make_loads(config: KernelConfig):
         key += f"+{option.kind}-{option.name}"
         total = _add_loads(total, more, key)
     return total
+
+
+def env_width(config: KernelConfig) -> int:
+    """How many leading entries of the environment row one hunter's parts read (0: all).
+
+    The lane kernel hands each hunter its lane's row as a tuple of this many scalars (what
+    the vectoriser takes): through the slice of the last option that is on, and at least
+    through the limits, which :func:`make_drive` always reads. 0 where an option that is
+    on has ``loads``: their loops index the row at run time, so they get a strided view of
+    the whole row instead of a tuple of hundreds of entries.
+    """
+    if make_loads(config) is not None:
+        return 0
+    width = LIMITS_OPTION.at + len(LIMITS_OPTION.env)
+    for name, kind in option_kinds().items():
+        if getattr(config, name) != kind.off:
+            width = max(width, kind.at + len(kind.env))
+    return width
 
 
 def make_hunter(config: KernelConfig):

@@ -30,7 +30,7 @@ from ..layout import (
     KernelArrays,
 )
 from ..options import N_ENV
-from .compose import ground_velocity, make_hunter, make_invader
+from .compose import env_width, ground_velocity, make_hunter, make_invader
 from .config import KernelConfig
 from .integrate import axpy, axpy_lanes, increment, rk4_combine_lanes
 from .observe import gather, observe_lanes, path_lanes, record, record_row
@@ -64,7 +64,8 @@ def make_block_rates(config: KernelConfig):
     law = config.law
     law_row = lane_row(law.min_params if law.builtin and law.sample is None else 0)
     vessel_row = lane_row(config.vessel.min_params if config.vessel.builtin else 0)
-    gains_row, nominal_row, env_row = lane_row(N_GAINS), lane_row(N_NOMINAL), lane_row(N_ENV)
+    gains_row, nominal_row = lane_row(N_GAINS), lane_row(N_NOMINAL)
+    env_row = lane_row(env_width(config))  # only the entries the hunter's parts read
 
     def rates(
         t, b0, xs, ps, ipar, nominal, env, estimate, dist, inputs, ws, gv, ss, lp, gs, vs, ns,
@@ -182,14 +183,18 @@ def store_block(arrays, b0, xs, ps, lp):
             arrays.law[b, c] = lp[c, lane]
 
 
-def _scratch(arrays, n_lanes):
-    """The per-block parameter rows across lanes, as ``rates`` unpacks them."""
+def _scratch(arrays, n_lanes, env_rows):
+    """The per-block parameter rows across lanes, as ``rates`` unpacks them.
+
+    Only the first ``env_rows`` entries of the environment row are loaded (those the
+    hunters read, :func:`~usvhunt.engine.compose.env_width`): each call loads every block.
+    """
     n = arrays.hunters.shape[1]
     return (
         np.empty((_WS, n_lanes)), np.empty((4, n, n_lanes)), np.empty((N_SLOT, n, n_lanes)),
         np.empty((arrays.law.shape[1], n_lanes)), np.empty((N_GAINS, n_lanes)),
         np.empty((arrays.vessel.shape[1], n_lanes)), np.empty((N_NOMINAL, n_lanes)),
-        np.empty((N_ENV, n_lanes)),
+        np.empty((env_rows, n_lanes)),
     )  # fmt: skip
 
 
@@ -205,6 +210,7 @@ def make_run_block(config: KernelConfig, block: int):
     (:func:`usvhunt._jit.body`).
     """
     rates = make_block_rates(config)
+    env_rows = env_width(config) or N_ENV  # build-time: the entries the hunters read
     fix = config.option("sensing").part("fix")
     law_sample = config.law.compiled_sample
     memory = config.law.sample is not None  # build-time: no call for a law without memory
@@ -229,7 +235,7 @@ def make_run_block(config: KernelConfig, block: int):
             np.empty((n_lanes, N_INVADER_SIGNALS)), np.empty((n, N_STATE)),
             np.empty((n, N_SIGNALS)), np.empty((6, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
         )  # fmt: skip
-        rows = scratch(arrays, n_lanes)
+        rows = scratch(arrays, n_lanes, env_rows)
         xs, xt, ks, sg = borrow(own[0]), borrow(own[1]), borrow(own[2]), borrow(own[3])
         ps, pt, qs, io = borrow(own[4]), borrow(own[5]), borrow(own[6]), borrow(own[7])
         hrow, srow, acc, active = borrow(own[8]), borrow(own[9]), borrow(own[10]), borrow(own[11])
