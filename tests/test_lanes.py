@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from usvhunt.engine import LANES, KernelConfig, build_kernel, lanes_supported
+from usvhunt.engine import LANES, OPTIONS, KernelConfig, build_kernel, lanes_supported
 from usvhunt.errors import ConfigError
 from usvhunt.scenario import BUILTINS, get_scenario
 from usvhunt.simulation import (
@@ -60,6 +60,9 @@ def test_the_lane_builtins_cover_every_lane_option():
     configs = {get_scenario(n).kernel_config() for n in LANE_BUILTINS}
     assert {c.current for c in configs} == {"none", "drift", "compensated"}
     assert {c.limits for c in configs} == {"none", "saturate"}
+    assert {c.waves for c in configs} == {"none", "jonswap"}
+    for kind, parts in OPTIONS.items():  # every option part that vectorises, by a built-in
+        assert {getattr(c, kind) for c in configs} == {n for n, p in parts.items() if p.lanes}
 
 
 @pytest.mark.parametrize("name", LANE_BUILTINS)
@@ -88,7 +91,7 @@ def test_parallel_lanes_in_pieces_equal_the_per_scenario_kernel():
     lane configuration (paper-constant's, the default one): a parallel lane kernel is the
     costliest compilation of the suite, and this is the one the sweeps and bench share."""
     config, arrays, dt = random_batch("paper-constant", 2 * LANES + 3, seed=5)
-    assert config.compiled == KernelConfig().compiled
+    assert config.covering == KernelConfig().covering
     kw = {"dt": dt, "n_steps": 200, "record_every": None}
     row = run_batch(config, arrays, lanes=False, **kw)
     assert_same(row, run_batch(config, arrays, lanes=True, parallel=True, threads=2, **kw))

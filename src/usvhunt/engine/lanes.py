@@ -21,7 +21,6 @@ import numpy as np
 
 from .. import _jit
 from ..layout import (
-    N_ENV,
     N_FLOW,
     N_GAINS,
     N_GROUND,
@@ -37,7 +36,8 @@ from ..layout import (
     STATE_X,
     STATE_Y,
 )
-from .compose import ground_velocity, make_hunter, make_invader
+from ..options import N_ENV
+from .compose import env_width, ground_velocity, make_hunter, make_invader
 from .config import KernelConfig
 from .integrate import axpy, axpy_lanes, increment, rk4_combine_lanes
 from .observe import gather, observe_lanes, path_lanes, record, record_row
@@ -80,7 +80,8 @@ def make_block_rates(config: KernelConfig):
     law = config.law
     law_row = lane_row(law.min_params if law.builtin and law.sample is None else 0)
     vessel_row = lane_row(config.vessel.min_params if config.vessel.builtin else 0)
-    gains_row, nominal_row, env_row = lane_row(N_GAINS), lane_row(N_NOMINAL), lane_row(N_ENV)
+    gains_row, nominal_row = lane_row(N_GAINS), lane_row(N_NOMINAL)
+    env_row = lane_row(env_width(config))  # only the entries the hunter's parts read
     target_of, flow_of = lane_row(N_TARGET, _SEEN_TARGET), lane_row(N_FLOW, _SEEN_FLOW)
     put_target, put_flow = lane_put(N_TARGET, _SEEN_TARGET), lane_put(N_FLOW, _SEEN_FLOW)
     state_of, ground_of, slot_of = lane_col(N_STATE), lane_col(N_GROUND), lane_col(N_SLOT)
@@ -229,10 +230,12 @@ def store_block(arrays, b0, xs, ps, law_rows):
             arrays.law[b, c] = law_rows[c, lane]
 
 
-def _scratch(arrays, n_lanes):
+def _scratch(arrays, n_lanes, n_env):
     """A block's scratch, as ``rates`` unpacks it (see :func:`make_block_rates`).
 
     ``(seen, ground, slots, law_rows, gains_rows, vessel_rows, nominal_rows, env_rows)``.
+    Only the first ``n_env`` entries of the environment row are loaded (those the hunters
+    read, :func:`~usvhunt.engine.compose.env_width`): each call loads every block.
     """
     n = arrays.hunters.shape[1]
     return (
@@ -240,7 +243,7 @@ def _scratch(arrays, n_lanes):
         np.empty((N_SLOT, n, n_lanes)),
         np.empty((arrays.law.shape[1], n_lanes)), np.empty((N_GAINS, n_lanes)),
         np.empty((arrays.vessel.shape[1], n_lanes)), np.empty((N_NOMINAL, n_lanes)),
-        np.empty((N_ENV, n_lanes)),
+        np.empty((n_env, n_lanes)),
     )  # fmt: skip
 
 
@@ -258,7 +261,8 @@ def make_run_block(config: KernelConfig, block: int):
     (:func:`usvhunt._jit.body`).
     """
     rates = make_block_rates(config)
-    fix = config.option("sensing").functions[1]
+    n_env = env_width(config) or N_ENV  # build-time: the entries the hunters read
+    fix = config.option("sensing").part("fix")
     law_sample = config.law.compiled_sample
     memory = config.law.sample is not None  # build-time: no call for a law without memory
 
@@ -282,7 +286,7 @@ def make_run_block(config: KernelConfig, block: int):
             np.empty((n_lanes, N_INVADER_SIGNALS)), np.empty((n, N_STATE)),
             np.empty((n, N_SIGNALS)), np.empty((_N_ACC, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
         )  # fmt: skip
-        rows = scratch(arrays, n_lanes)
+        rows = scratch(arrays, n_lanes, n_env)
         xs, xt, ks, signals, ps, pt, qs, io, hrow, srow, acc, active = borrow(own)
         work = borrow(rows)
         law_rows = work[_LAW_ROWS]

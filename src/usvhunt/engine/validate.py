@@ -30,9 +30,10 @@ from ..layout import (
     N_STATS,
     N_STATUS,
     N_TOL,
-    SENSE,
     shape_text,
 )
+from ..options import N_ENV
+from ..options.sensing import AT as SENSE
 from ..options.sensing import ESTIMATE
 from .config import KernelConfig
 
@@ -75,12 +76,15 @@ def make_validators(config: KernelConfig):
     # The sizes of ARRAY_SHAPES known when the kernel is built (B and N come with the call).
     known: dict[str, int | None] = {
         "P_vessel": _AtLeast(config.vessel.min_params), "P_law": _AtLeast(config.law.min_params),
-        "P_invader": _AtLeast(config.invader.min_params), "E": len(ESTIMATE), "M": None,
+        "P_invader": _AtLeast(config.invader.min_params), "E": len(ESTIMATE), "N_ENV": N_ENV,
+        "M": None,
         "K": None,
     }  # fmt: skip
     fields = []
     for name, dims in ARRAY_SHAPES.items():
-        text = shape_text(dims) + "".join(
+        # A size fixed when the kernel is built is shown as its number.
+        shown = tuple(k if type(k := known.get(d, d)) is int else d for d in dims)
+        text = shape_text(shown) + "".join(
             f", {d} >= {known[d]}" for d in dims if isinstance(known.get(d), _AtLeast)
         )
         fields.append((name, tuple(known.get(d, d) for d in dims), text))

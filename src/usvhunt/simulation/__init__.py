@@ -50,8 +50,6 @@ from ..layout import (
     ARRAY_SHAPES,
     INVADER_RECORD,
     INVADER_SIGNALS,
-    LIMITS,
-    SENSE,
     SIGNALS,
     STATE,
     STATS,
@@ -62,6 +60,9 @@ from ..layout import (
     Records,
     Span,
 )
+from ..options import ENV
+from ..options import kinds as option_kinds
+from ..options.sensing import AT as SENSE
 from ..options.sensing import ESTIMATE, initial_estimate
 from ..output import atomic_path
 from ..parts import Choice, pack_row
@@ -325,14 +326,22 @@ _SHAPE, _DTYPE = operator.attrgetter("shape"), operator.attrgetter("dtype")
 #: the estimate's width E resolved): ints are fixed sizes, names sizes shared across
 #: fields (B scenarios, N hunters) or free (the parts' row widths, M, K).
 _SHAPES = {
-    name: tuple(len(ESTIMATE) if d == "E" else d for d in dims)
+    name: tuple({"E": len(ESTIMATE), "N_ENV": len(ENV)}.get(d, d) for d in dims)
     for name, dims in ARRAY_SHAPES.items()
 }
-#: Fields that must hold finite numbers (``env`` but for its actuator limits, +inf when
-#: off; ``invader_par`` too, but for its heading column, which is NaN when the heading
-#: follows the course; ``estimate`` is NaN before the first fix).
+#: Fields that must hold finite numbers (``env`` but for the entries its options declare
+#: may be +inf, e.g. an actuator limit that is off; ``invader_par`` too, but for its
+#: heading column, which is NaN when the heading follows the course; ``estimate`` is NaN
+#: before the first fix).
 _FINITE = ("hunters", "invader", "vessel", "nominal", "slots", "law", "gains", "disturbance",
            "inputs", "env", "noise")  # fmt: skip
+
+
+def _env_infinite() -> np.ndarray:
+    """Columns of the environment row that may be +inf (the options' ``env_infinite``)."""
+    return np.array(
+        [e in k.env_infinite for k in option_kinds().values() for e in k.env], dtype=bool
+    )
 
 
 def _first_bad(name: str, a: np.ndarray, bad: np.ndarray) -> ConfigError:
@@ -395,8 +404,8 @@ def check_arrays(config: KernelConfig, arrays: Any, *, values: bool = True) -> t
     for name in _FINITE:
         a = getattr(arrays, name)
         bad = ~np.isfinite(a)
-        if name == "env":  # no actuator limit is +inf
-            bad[:, LIMITS : LIMITS + 2] &= ~(a[:, LIMITS : LIMITS + 2] == np.inf)
+        if name == "env":  # e.g. no actuator limit is +inf
+            bad &= ~(_env_infinite() & (a == np.inf))
         if bad.any():
             raise _first_bad(name, a, bad)
     bad = ~np.isfinite(p)
@@ -1002,8 +1011,9 @@ def simulate(
     check_run_size(
         batch=1, hunters=scenario.n_hunters, n_steps=n, record_every=every, input_bytes=tables
     )
+    config = scenario.kernel_config()  # once: resolving the parts is not free
     out = run_batch(
-        scenario.kernel_config(),
+        config,
         scenario_arrays(scenario),
         dt=scenario.dt,
         n_steps=scenario.n_steps,
@@ -1011,7 +1021,7 @@ def simulate(
         tol=(scenario.settling.distance, scenario.settling.bearing, scenario.settling.hold),
         piece_steps=piece_steps,
     )
-    reason = failure_reason(out.status[0], scenario.dt, scenario.kernel_config())
+    reason = failure_reason(out.status[0], scenario.dt, config)
     if reason is not None:
         code, step, vehicle = (int(v) for v in out.status[0, :3])
         raise SimulationDiverged(
