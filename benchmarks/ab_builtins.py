@@ -7,7 +7,7 @@
 Runs each built-in (with its own gains, with ``tuned`` gains where that differs, and with
 kinematic hunters where the scenario allows them: no limits, no current) in both versions,
 in one process, and prints per scenario whether the recorded trajectories (hunters,
-invader, signals) are bit-identical, the largest difference if not, and every metric whose
+invader, signals) are bit-identical (a built-in the other copy lacks is named and skipped), the largest difference if not, and every metric whose
 value differs. Exits 1 if any trajectory differs.
 """
 
@@ -41,8 +41,12 @@ def main() -> int:
     from usvhunt.errors import ConfigError
     from usvhunt.scenario import BUILTINS
 
+    old_names = set(importlib.import_module("usvhunt_old.scenario").BUILTINS)
     differing = 0
     for name, sc in BUILTINS.items():
+        if name not in old_names:
+            print(f"{name:<36} new: not in the other copy")
+            continue
         variants = [(None, "dynamic")]
         if sc.gains_label != "tuned":
             variants.append(("tuned", "dynamic"))

@@ -16,6 +16,7 @@ import pytest
 
 from usvhunt.engine import LANES, KernelConfig, build_kernel, lanes_supported
 from usvhunt.errors import ConfigError
+from usvhunt.options.faults import Faults
 from usvhunt.scenario import BUILTINS, get_scenario
 from usvhunt.simulation import (
     BatchArrays,
@@ -134,17 +135,19 @@ def test_diverging_lanes_stop_like_the_per_scenario_kernel():
 SCALAR_BUILTINS = sorted(set(BUILTINS) - set(LANE_BUILTINS))
 #: Every part that does not vectorise, composed once (one compilation, not one per part):
 #: the evasive built-in (evasive invader, Kalman sensing) with paper-disturbed's multisine
-#: disturbance and crossing's barrier filter added.
+#: disturbance, crossing's barrier filter and every fault added.
 ALL_SCALAR_PARTS = {
     "disturbance": get_scenario("paper-disturbed").disturbance,
     "safety": get_scenario("crossing").safety,
+    "faults": Faults(lost=2, lost_time=1.0, degraded=0, thrust_scale=0.5, yaw_limit=0.1,
+                     dropout=(0.5, 2.0)),  # fmt: skip
 }
 
 
 def test_the_scalar_composition_holds_every_part_that_does_not_vectorise():
     scalar = {p.key for n in SCALAR_BUILTINS for p in get_scenario(n).kernel_config().parts
               if not p.lanes}  # fmt: skip
-    assert scalar == {"multisine", "barrier", "kalman", "evasive"}
+    assert scalar == {"multisine", "barrier", "kalman", "evasive", "faulty"}
     config, _, _ = random_batch("evasive", 1, seed=0, **ALL_SCALAR_PARTS)
     assert {p.key for p in config.parts if not p.lanes} == scalar
 

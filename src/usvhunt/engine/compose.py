@@ -26,6 +26,11 @@ signatures:
 - ``believe(t, p, iout, est) -> (x, y, vx, vy, ax, ay)`` and ``fix(step, t, p, est, noise,
   env)`` (sensing);
 - ``filter(i, others, ground, vdx, vdy, env) -> (vdx, vdy)`` (safety);
+- ``member(t, i, env) -> (rank, lost)``, ``team(t, others, buf, env) -> view``,
+  ``slot(t, i, α_d(0), N, env) -> α_d(0)``, ``actuate(t, i, τ1, τ3, ż_u, ż_ψ, env)``,
+  ``sees(t, env)``, ``recall(t, est, env)`` and ``remember(t, target, est)`` (faults):
+  the team the law sees and the hunter's place in it, its slot, its inputs after the
+  faults, and what the hunters believe of an invader they do not see;
 - ``limit(τ1, τ3, e_u, e_ψ, τ1_max, τ3_max) -> (τ1, τ3, ż_u, ż_ψ, saturated)`` (limits);
 - ``rates(t, dist, i) -> (d_u, d_v, d_r, d_ψ)`` (disturbance): added to u̇, v̇, ṙ, ψ̇;
 - ``loads(t, i, x, y, ψ, cos ψ, sin ψ, u, v, r, vgx, vgy, env) -> (X, Y, N)``: body-frame
@@ -92,18 +97,21 @@ _CONTROLS = {"law": _law_control, "references": _reference_control, "forces": _f
 def make_drive(config: KernelConfig):
     """The inner loop of a dynamic hunter: from V_id to the body accelerations.
 
-    ``drive(ψ, cos ψ, sin ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, current, gains, vessel,
+    ``drive(t, ψ, cos ψ, sin ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, current, gains, vessel,
     nominal, inputs, i, env) -> (τ1, τ3, e_u, e_ψ, u_d, v_d, ψ_d, u̇, v̇, ṙ, saturated)``:
     the current compensation, the controller (on the ``nominal`` diagonal model), the
-    actuator limits and the vessel part. ``current`` is (cx, cy, cax, cay).
+    actuator limits, the actuator faults and the vessel part. ``current`` is (cx, cy, cax,
+    cay).
     """
     compensate = config.current == "compensated"
     control = _CONTROLS[config.control](config.autopilot)
     limit = config.option("limits").part("limit")
+    actuate = config.option("faults").part("actuate")
+    faulty = actuate is not None  # build-time: no faults, no code
     kinetics = config.vessel.compiled_kinetics
 
     def drive(
-        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, current, gains, vessel, nominal,
+        t, psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, current, gains, vessel, nominal,
         inputs, i, env,
     ):  # fmt: skip
         if compensate:  # the autopilot steers through the water: ask for V_id − V_c
@@ -117,6 +125,8 @@ def make_drive(config: KernelConfig):
         tau1, tau3, e_u, e_psi, saturated = limit(
             tau1, tau3, e_u, e_psi, env[LIMITS], env[LIMITS + 1]
         )
+        if faulty:  # a lost hunter's inputs cut, a degraded one's scaled and bounded
+            tau1, tau3, e_u, e_psi = actuate(t, i, tau1, tau3, e_u, e_psi, env)
         du, dv, dr = kinetics(u, v, r, tau1, tau3, vessel)
         return tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated
 
@@ -150,13 +160,29 @@ def make_loads(config: KernelConfig):
     return total
 
 
+@_jit.part(inline=True)
+def _whole_team(t, others, buf, env):
+    return others
+
+
+def make_team(config: KernelConfig):
+    """``team(t, others, buf, env) -> (8, M)``: the hunters the law sees at t.
+
+    Every hunter (``others`` itself) without faults; with them, the hunters left after a
+    loss, copied into the scratch ``buf`` (8, N). Both kernels call it for the law's memory
+    (:attr:`~usvhunt.parts.HuntingLaw.sample`), :func:`make_hunter` for the law.
+    """
+    team = config.option("faults").part("team")
+    return _whole_team if team is None else team
+
+
 def make_hunter(config: KernelConfig):
     """The right-hand side of one hunter, for ``config``; one function for both layouts.
 
     Signature::
 
         hunter(t, i, x, y, psi, u, v, r, z_u, z_psi, vgx, vgy, c, s, target, px, py,
-               current, l_d, alpha_d0, alpha_rate, others, ground, law, gains, vessel,
+               current, l_d, alpha_d0, alpha_rate, others, ground, buf, law, gains, vessel,
                nominal, dist, inputs, env)
             -> ((ẋ, ẏ, ψ̇, u̇, v̇, ṙ, ż_u, ż_ψ), (e_l, e_α, u_d, v_d, ψ_d, τ1, τ3), saturated)
 
@@ -164,7 +190,8 @@ def make_hunter(config: KernelConfig):
     over ground and (c, s) = (cos ψ, sin ψ); ``target`` the believed invader (x, y, vx, vy,
     ax, ay) and (px, py) its true position (the recorded errors are the true ones);
     ``current`` (cx, cy, cax, cay); the slot (l_d, α_d(0), α̇_d); ``others`` (8, N) and
-    ``ground`` (4, N) every hunter's state and (vx, vy, cos ψ, sin ψ); the rest are the
+    ``ground`` (4, N) every hunter's state and (vx, vy, cos ψ, sin ψ); ``buf`` (8, N) scratch
+    for the team the law sees (:func:`make_team`); the rest are the
     scenario's parameter rows (:class:`~usvhunt.layout.KernelArrays`). It returns the state
     rates, the recorded :data:`~usvhunt.layout.SIGNALS`, and whether an input saturated.
     """
@@ -172,36 +199,49 @@ def make_hunter(config: KernelConfig):
     errors = config.law.compiled_errors
     disturb = config.option("disturbance").part("rates")
     filt = config.option("safety").part("filter")
+    faults = config.option("faults")
+    member, slot = faults.part("member"), faults.part("slot")
+    faulty = member is not None  # build-time: no faults, no code
+    team = make_team(config)
     loads = make_loads(config)
     loaded = loads is not None  # build-time: no option with loads, no code
     # With perfect sensing the believed invader is the invader: the errors then take the
     # very values the law took, so LLVM computes the range and bearing once for both.
-    truth = config.sensing == "truth"
+    truth = config.sensing == "truth" and not faulty
     # Build-time: numba prunes the branch of the other hunter model.
     kinematic = config.hunter_model == "kinematic"
     drive = None if kinematic else make_drive(config)
 
     def hunter(
         t, i, x, y, psi, u, v, r, z_u, z_psi, vgx, vgy, c, s, target, px, py, current,
-        l_d, alpha_d0, alpha_rate, others, ground, lawp, gains, vessel, nominal, dist,
+        l_d, alpha_d0, alpha_rate, others, ground, buf, lawp, gains, vessel, nominal, dist,
         inputs, env,
     ):  # fmt: skip
+        rank, lost = i, False
+        if faulty:  # the team without a lost hunter, and this hunter's place and slot in it
+            rank, lost = member(t, i, env)
+            alpha_d0 = slot(t, i, alpha_d0, others.shape[1], env)
+        crew = team(t, others, buf, env)
         a_d = alpha_d0 + alpha_rate * t
         # An ideal hunter has no velocity of its own to feed the law's derivative.
         vx, vy = (0.0, 0.0) if kinematic else (vgx, vgy)
-        vdx, vdy, adx, ady = law(t, i, x, y, vx, vy, target, l_d, a_d, alpha_rate, others, lawp)
+        vdx, vdy, adx, ady = law(t, rank, x, y, vx, vy, target, l_d, a_d, alpha_rate, crew, lawp)
         # The law's errors (eq. (9) by default), against the true invader.
         ex, ey = (target[0], target[1]) if truth else (px, py)
-        e_l, e_a = errors(i, x, y, ex, ey, l_d, a_d, others, lawp)
+        e_l, e_a = errors(rank, x, y, ex, ey, l_d, a_d, crew, lawp)
         vdx, vdy = filt(i, others, ground, vdx, vdy, env)
+        if faulty and lost:  # out of the team: no desire, no error (it does not settle)
+            vdx, vdy, adx, ady, e_l, e_a = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         if kinematic:
             course = atan2(vdy, vdx)
             # An ideal hunter also points along its motion: first-order alignment, 0.1 s.
             turn = KINEMATIC_TURN_RATE * wrap_angle(course - psi)
+            if faulty and lost:  # a lost ideal hunter stops where it is
+                course, turn = psi, 0.0
             rates = (vdx, vdy, turn, 0.0, 0.0, 0.0, 0.0, 0.0)
             return rates, (e_l, e_a, math.hypot(vdx, vdy), 0.0, course, 0.0, 0.0), False
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated = drive(
-            psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, current, gains, vessel,
+            t, psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, current, gains, vessel,
             nominal, inputs, i, env,
         )  # fmt: skip
         d_u, d_v, d_r, d_psi = disturb(t, dist, i)
@@ -224,7 +264,8 @@ def make_invader(config: KernelConfig):
     the invader's rates over ground into ``dp`` (8,) and its signals into ``io`` (7,)
     (:data:`~usvhunt.layout.INVADER_SIGNALS`, velocity and acceleration over ground);
     returns what the hunters believe of it (x, y, vx, vy, ax, ay) and the current
-    (cx, cy, cax, cay) at t.
+    (cx, cy, cax, cay) at t. In a sensing dropout (faults) the belief is the estimate ``est``
+    held or coasted; with perfect sensing ``est`` keeps the invader last seen.
 
     A user's invader gets ``dp`` and ``io`` filled with NaN before each call: an entry it
     leaves unwritten is NaN, which the divergence screen stops (never the value a buffer
@@ -235,6 +276,11 @@ def make_invader(config: KernelConfig):
     flow = config.option("current").part("flow")
     varying = config.current != "none"
     believe = config.option("sensing").part("believe")
+    faults = config.option("faults")
+    sees, recall, remember = (faults.part(r) for r in ("sees", "recall", "remember"))
+    blinded = sees is not None  # build-time: no faults, no dropout code
+    # With perfect sensing the dropout's estimate is the last invader seen, kept in ``est``.
+    keep = blinded and config.sensing == "truth"
     fill = not config.invader.builtin  # build-time constant
 
     def invader(t, p, others, ipar, nominal, env, est, dp, io):
@@ -252,6 +298,13 @@ def make_invader(config: KernelConfig):
         if varying:  # build-time constant: no current, no rate to add
             io[2] += cax
             io[3] += cay
+        if blinded:
+            if not sees(t, env):
+                return recall(t, est, env), (cx, cy, cax, cay)
+            target = believe(t, p, io, est)
+            if keep:
+                remember(t, target, est)
+            return target, (cx, cy, cax, cay)
         return believe(t, p, io, est), (cx, cy, cax, cay)
 
     return _jit.part(invader, key=config.key, inline=True)

@@ -30,7 +30,7 @@ from ..layout import (
     KernelArrays,
 )
 from ..options import N_ENV
-from .compose import ground_velocity, make_hunter, make_invader
+from .compose import ground_velocity, make_hunter, make_invader, make_team
 from .config import KernelConfig
 from .integrate import axpy, axpy_lanes, increment, rk4_combine_lanes
 from .observe import gather, observe_lanes, path_lanes, record, record_row
@@ -51,10 +51,11 @@ def make_block_rates(config: KernelConfig):
     """The right-hand side of a block of lanes, for ``config``.
 
     ``rates(t, b0, xs, ps, ipar, nominal, env, estimate, dist, inputs, *soa, ks, qs, sg,
-    io)``: hunters ``xs`` (8, N, L) and
+    io, tb)``: hunters ``xs`` (8, N, L) and
     invaders ``ps`` (L, n_p) of scenarios b0 … b0 + L − 1 → hunter rates ``ks`` (8, N, L),
     signals and saturation flags ``sg`` (8, N, L), invader rates ``qs`` (L, n_p) and
-    signals ``io`` (L, 7). ``soa`` holds the block's parameter rows across lanes.
+    signals ``io`` (L, 7). ``soa`` holds the block's parameter rows across lanes; ``tb``
+    (8, N, L) is scratch for the team each hunter's law sees.
     """
     invader = make_invader(config)
     hunter = make_hunter(config)
@@ -68,7 +69,7 @@ def make_block_rates(config: KernelConfig):
 
     def rates(
         t, b0, xs, ps, ipar, nominal, env, estimate, dist, inputs, ws, gv, ss, lp, gs, vs, ns,
-        es, ks, qs, sg, io,
+        es, ks, qs, sg, io, tb,
     ):  # fmt: skip
         n, n_lanes = xs.shape[1], xs.shape[2]
         for lane in range(n_lanes):  # the invader once per scenario
@@ -96,7 +97,7 @@ def make_block_rates(config: KernelConfig):
                      ws[5, lane]),
                     ps[lane, 0], ps[lane, 1], (ws[6, lane], ws[7, lane], ws[8, lane], ws[9, lane]),
                     ss[0, i, lane], ss[1, i, lane], ss[2, i, lane], xs[:, :, lane],
-                    gv[:, :, lane], law_row(lp, lane), gains_row(gs, lane),
+                    gv[:, :, lane], tb[:, :, lane], law_row(lp, lane), gains_row(gs, lane),
                     vessel_row(vs, lane), nominal_row(ns, lane), dist[b], inputs[b],
                     env_row(es, lane),
                 )  # fmt: skip
@@ -206,6 +207,9 @@ def make_run_block(config: KernelConfig, block: int):
     """
     rates = make_block_rates(config)
     fix = config.option("sensing").part("fix")
+    sees = config.option("faults").part("sees")
+    blinded = sees is not None  # build-time: no dropout, no test
+    team = make_team(config)
     law_sample = config.law.compiled_sample
     memory = config.law.sample is not None  # build-time: no call for a law without memory
 
@@ -228,11 +232,13 @@ def make_run_block(config: KernelConfig, block: int):
             np.empty((n_lanes, n_p)), np.empty((n_lanes, n_p)), np.empty((4, n_lanes, n_p)),
             np.empty((n_lanes, N_INVADER_SIGNALS)), np.empty((n, N_STATE)),
             np.empty((n, N_SIGNALS)), np.empty((6, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
+            np.empty((N_STATE, n, n_lanes)),
         )  # fmt: skip
         rows = scratch(arrays, n_lanes)
         xs, xt, ks, sg = borrow(own[0]), borrow(own[1]), borrow(own[2]), borrow(own[3])
         ps, pt, qs, io = borrow(own[4]), borrow(own[5]), borrow(own[6]), borrow(own[7])
         hrow, srow, acc, active = borrow(own[8]), borrow(own[9]), borrow(own[10]), borrow(own[11])
+        tb = borrow(own[12])
         soa = (
             borrow(rows[0]), borrow(rows[1]), borrow(rows[2]), borrow(rows[3]),
             borrow(rows[4]), borrow(rows[5]), borrow(rows[6]), borrow(rows[7]),
@@ -254,14 +260,19 @@ def make_run_block(config: KernelConfig, block: int):
             t = step * dt
             for lane in range(n_lanes):
                 b = b0 + lane
-                fix(step, t, ps[lane], a.estimate[b], a.noise[b], a.env[b])
+                if blinded:  # no fix in a sensing dropout
+                    if sees(t, a.env[b]):
+                        fix(step, t, ps[lane], a.estimate[b], a.noise[b], a.env[b])
+                else:
+                    fix(step, t, ps[lane], a.estimate[b], a.noise[b], a.env[b])
                 if memory:  # the law's memory: in the block's copy of its rows (rates reads it)
-                    law_sample(step, t, xs[:, :, lane], lp[:, lane])
+                    law_sample(step, t, team(t, xs[:, :, lane], tb[:, :, lane], a.env[b]),
+                               lp[:, lane])  # fmt: skip
             # Two call sites of the right-hand side, the step point and then the three inner
             # stages (``rates`` is not inlined, so the second costs no compile time).
             rates(
                 t, b0, xs, ps, a.invader_par, a.nominal, a.env, a.estimate, a.disturbance,
-                a.inputs, *soa, ks[0], qs[0], sg, io,
+                a.inputs, *soa, ks[0], qs[0], sg, io, tb,
             )  # fmt: skip
             # A call that continues a run starts at the step point its predecessor ended
             # on, and observed: each point counts once.
@@ -280,7 +291,7 @@ def make_run_block(config: KernelConfig, block: int):
                 axpy(pt, ps, c, qs[stage - 1])
                 rates(
                     t + c, b0, xt, pt, a.invader_par, a.nominal, a.env, a.estimate,
-                    a.disturbance, a.inputs, *soa, ks[stage], qs[stage], sg, io,
+                    a.disturbance, a.inputs, *soa, ks[stage], qs[stage], sg, io, tb,
                 )  # fmt: skip
             path_lanes(sixth, ks, st, b0, active, acc[0])
             rk4_combine_lanes(xs, sixth, ks, active)

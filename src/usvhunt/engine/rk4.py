@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import _jit
 from ..layout import N_INVADER_SIGNALS, N_SIGNALS, N_STATE, KernelArrays, Rates
-from .compose import ground_velocity, make_hunter, make_invader
+from .compose import ground_velocity, make_hunter, make_invader, make_team
 from .config import KernelConfig
 from .integrate import axpy, axpy1, rk4_combine, rk4_combine1
 from .observe import observe, path, record, record_row
@@ -39,15 +39,15 @@ def row_of(a, b):
 
 
 def make_rates(config: KernelConfig):
-    """``rates(t, hs, p, row, out) -> saturated``: the right-hand side of one scenario.
+    """``rates(t, hs, p, row, out, buf) -> saturated``: the right-hand side of one scenario.
 
     ``hs`` (N, 8) hunters and ``p`` (8,) the invader; ``row`` a :class:`Row`; ``out`` a
-    :class:`~usvhunt.layout.Rates` of buffers.
+    :class:`~usvhunt.layout.Rates` of buffers; ``buf`` (8, N) scratch (the law's team).
     """
     invader = make_invader(config)
     hunter = make_hunter(config)
 
-    def rates(t, hs, p, row, out):
+    def rates(t, hs, p, row, out, buf):
         others = hs.T
         target, cur = invader(
             t, p, others, row.invader_par, row.nominal, row.env, row.estimate, out.invader,
@@ -64,7 +64,7 @@ def make_rates(config: KernelConfig):
             rate, signal, sat = hunter(
                 t, i, hs[i, 0], hs[i, 1], hs[i, 2], hs[i, 3], hs[i, 4], hs[i, 5], hs[i, 6],
                 hs[i, 7], vg[i, 0], vg[i, 1], vg[i, 2], vg[i, 3], target, p[0], p[1], cur,
-                slots[i, 0], slots[i, 1], slots[i, 2], others, ground, row.law, row.gains,
+                slots[i, 0], slots[i, 1], slots[i, 2], others, ground, buf, row.law, row.gains,
                 row.vessel, row.nominal, row.disturbance, row.inputs, row.env,
             )  # fmt: skip
             for c in range(N_STATE):
@@ -85,6 +85,9 @@ def make_entry_points(config: KernelConfig):
     """
     rates = make_rates(config)
     fix = config.option("sensing").part("fix")
+    sees = config.option("faults").part("sees")
+    blinded = sees is not None  # build-time: no dropout, no test
+    team = make_team(config)
     law_sample = config.law.compiled_sample
     memory = config.law.sample is not None  # build-time: no call for a law without memory
     key = config.key
@@ -104,19 +107,24 @@ def make_entry_points(config: KernelConfig):
         own = (
             np.empty((4, n, N_STATE)), np.empty((4, p.shape[0])), np.empty((n, N_STATE)),
             np.empty(p.shape[0]), np.empty((n, N_SIGNALS)), np.empty(N_INVADER_SIGNALS),
-            np.empty((n, 4)),
+            np.empty((n, 4)), np.empty((N_STATE, n)),
         )  # fmt: skip
         ks, qs, h_tmp = borrow(own[0]), borrow(own[1]), borrow(own[2])
         p_tmp, sig, iout, vg = borrow(own[3]), borrow(own[4]), borrow(own[5]), borrow(own[6])
+        buf = borrow(own[7])
         n_rec = rec_h.shape[0]
         step0, n_steps, dt = span.step0, span.n_steps, span.dt
         half = 0.5 * dt
         for s in range(n_steps + 1):
             step = step0 + s
             t = step * dt
-            fix(step, t, p, row.estimate, row.noise, row.env)
-            if memory:
-                law_sample(step, t, hs.T, row.law)  # the law's memory, once per step point
+            if blinded:  # no fix in a sensing dropout
+                if sees(t, row.env):
+                    fix(step, t, p, row.estimate, row.noise, row.env)
+            else:
+                fix(step, t, p, row.estimate, row.noise, row.env)
+            if memory:  # the law's memory, once per step point
+                law_sample(step, t, team(t, hs.T, buf, row.env), row.law)
             # The four RK4 stages share one call site of the right-hand side, which is
             # inlined there (once: compile time stays small).
             for stage in range(4):
@@ -126,7 +134,7 @@ def make_entry_points(config: KernelConfig):
                     axpy1(p_tmp, p, c, qs[stage - 1])
                 saturated = rates(
                     t + c, hs if stage == 0 else h_tmp, p if stage == 0 else p_tmp, row,
-                    Rates(ks[stage], qs[stage], sig, iout, vg),
+                    Rates(ks[stage], qs[stage], sig, iout, vg), buf,
                 )  # fmt: skip
                 if stage == 0:
                     # A call that continues a run starts at the step point its
@@ -168,7 +176,9 @@ def make_entry_points(config: KernelConfig):
         Returns whether any hunter's input is saturated.
         """
         w = _jit.borrow
-        return rates(t, w(arrays.hunters[b]), w(arrays.invader[b]), row_of(arrays, b), out)
+        hs = w(arrays.hunters[b])
+        buf = np.empty((N_STATE, hs.shape[0]))
+        return rates(t, hs, w(arrays.invader[b]), row_of(arrays, b), out, buf)
 
     return (
         _jit.kernel(serial, key=key),

@@ -2,6 +2,7 @@
 
 - :mod:`~usvhunt.options.current`: a uniform water current;
 - :mod:`~usvhunt.options.disturbance`: environmental forces on every hull;
+- :mod:`~usvhunt.options.faults`: a hunter lost, an actuator degraded, a sensing dropout;
 - :mod:`~usvhunt.options.limits`: actuator saturation and rate limits;
 - :mod:`~usvhunt.options.safety`: the collision-avoidance barrier;
 - :mod:`~usvhunt.options.sensing`: noisy measurements and the Kalman estimate of the invader.
@@ -43,7 +44,8 @@ class OptionKind:
     ``env_infinite``: those of them that may be +inf (an unlimited actuator).
     ``units``: the unit of each parameter field (``"rad"`` for angles: the TOML writer
     adds degrees); ``metrics(params, scenario, stats) -> dict``: what the option adds to
-    ``metrics.json`` when it is on (``stats`` the named :data:`~usvhunt.layout.STATS` row),
+    ``metrics.json`` when it is on (``stats`` the named :data:`~usvhunt.layout.STATS` and
+    :data:`~usvhunt.layout.STATUS` rows, one mapping),
     each new key's unit and type in ``metric_keys`` (``{"key": ("m", "float")}``; types as
     :data:`usvhunt.simulation.metrics.METRIC_KINDS`);
     ``check(params, scenario)``: checks that need the whole scenario (raise ConfigError);

@@ -57,6 +57,7 @@ from ..layout import SLOT
 from ..options import kinds as option_kinds
 from ..options.current import Current
 from ..options.disturbance import Disturbance
+from ..options.faults import Faults
 from ..options.limits import Limits
 from ..options.safety import Safety
 from ..options.sensing import Sensing
@@ -1030,6 +1031,15 @@ def _beyond_builtins() -> tuple[Scenario, ...]:
             name="current-compensated",
             description="The current scenario with the current fed into the law.",
             current=Current(vx=0.1, vy=-0.08, compensate=True),
+        ),
+        random_ring(
+            "lost-hunter",
+            "Four hunters on a 5 m ring; hunter 1 is lost at 80 s (it stops and leaves the "
+            "team) and the three left re-form on three even slots.",
+            4,
+            4,
+            faults=Faults(lost=1, lost_time=80.0),
+            t_final=200.0,
         ),
         replace(
             tuned,

@@ -355,7 +355,7 @@ def _feature_metrics(sc, stats: dict[str, float], status: dict[str, float]) -> d
     chosen = sc.option_parts()
     for name, kind in option_kinds().items():
         if kind.metrics is not None and chosen[name] != kind.off:
-            extra.update(kind.metrics(getattr(sc, name), sc, stats))
+            extra.update(kind.metrics(getattr(sc, name), sc, {**stats, **status}))
     return {k: _plain(v) for k, v in extra.items()}
 
 
