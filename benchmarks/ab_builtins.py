@@ -7,8 +7,9 @@
 Runs each built-in (with its own gains, with ``tuned`` gains where that differs, and with
 kinematic hunters where the scenario allows them: no limits, no current) in both versions,
 in one process, and prints per scenario whether the recorded trajectories (hunters,
-invader, signals) are bit-identical (a built-in the other copy lacks is named and skipped), the largest difference if not, and every metric whose
-value differs. Exits 1 if any trajectory differs.
+invader, signals) are bit-identical, the largest difference if not, and every metric whose
+value differs (a built-in the other copy lacks is named and skipped). Exits 1 if any
+trajectory differs.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ from usvhunt.options.faults import AT, Faults
 from usvhunt.options.sensing import Sensing
 from usvhunt.parts import Choice
 from usvhunt.scenario import Hunter, load_scenario, scenario_to_toml
-from usvhunt.simulation import run_batch, scenario_arrays
+from usvhunt.simulation import run_batch
 from usvhunt.simulation.metrics import run_metrics
 
 from .test_lanes import ALL_SCALAR_PARTS, assert_same, random_batch

@@ -139,8 +139,9 @@ SCALAR_BUILTINS = sorted(set(BUILTINS) - set(LANE_BUILTINS))
 ALL_SCALAR_PARTS = {
     "disturbance": get_scenario("paper-disturbed").disturbance,
     "safety": get_scenario("crossing").safety,
-    "faults": Faults(lost=2, lost_time=1.0, degraded=0, thrust_scale=0.5, yaw_limit=0.1,
-                     dropout=(0.5, 2.0)),  # fmt: skip
+    "faults": Faults(
+        lost=2, lost_time=1.0, degraded=0, thrust_scale=0.5, yaw_limit=0.1, dropout=(0.5, 2.0)
+    ),
 }
 
 

@@ -126,7 +126,9 @@ class Faults:
                 field="degraded",
             )
         set_checked(
-            self, "dropout_mode", check_choice("dropout_mode", self.dropout_mode, get_args(DropoutMode))
+            self,
+            "dropout_mode",
+            check_choice("dropout_mode", self.dropout_mode, get_args(DropoutMode)),
         )
         set_checked(self, "seed", check_integer("seed", self.seed, 0))
 
@@ -173,7 +175,7 @@ def member(t, i, env):
 
 @part(inline=True)
 def team(t, others, buf, env):
-    """The hunters the law sees, (8, M): ``others`` (8, N) without the lost one (a view of ``buf``)."""
+    """The hunters the law sees, (8, M): ``others`` (8, N) without the lost one (in ``buf``)."""
     k = _lost(t, env)
     m = 0
     for j in range(others.shape[1]):
@@ -326,10 +328,16 @@ OPTION = OptionKind(
     parts=PARTS,
     select=lambda faults: "faulty" if faults.active else "none",
     env=(
-        "fault_lost", "fault_lost_time", "fault_lost_slot", "fault_degraded",
-        "fault_thrust_scale", "fault_yaw_limit", "fault_dropout_start", "fault_dropout_end",
+        "fault_lost",
+        "fault_lost_time",
+        "fault_lost_slot",
+        "fault_degraded",
+        "fault_thrust_scale",
+        "fault_yaw_limit",
+        "fault_dropout_start",
+        "fault_dropout_end",
         "fault_dropout_coast",
-    ),  # fmt: skip
+    ),
     env_row=_row,
     env_infinite=("fault_yaw_limit",),
     units={
