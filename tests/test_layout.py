@@ -159,7 +159,9 @@ def test_builtins_are_the_parts_their_kind_package_defines(kind, package):
 def test_options_are_the_modules_of_the_options_package():
     options = importlib.import_module("usvhunt.options")
     found = {info.name for info in pkgutil.iter_modules(options.__path__)}
-    assert set(OPTIONS) == found == {"current", "disturbance", "limits", "safety", "sensing"}
+    assert (
+        set(OPTIONS) == found == {"current", "disturbance", "faults", "limits", "safety", "sensing"}
+    )
     fields = {f.name for f in dataclasses.fields(KernelConfig)}
     assert set(OPTIONS) <= fields  # each option is a KernelConfig field of its name
     for kind, choices in OPTIONS.items():
