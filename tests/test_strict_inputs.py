@@ -631,10 +631,12 @@ def test_show_is_readable():
     assert "alpha_d = -1.0471975511965976  # -60.00 deg" in text
     assert "dt = 0.01  # s" in text
     headers = [h for h, _ in _tables(text)[1:]]
-    for off in ("law", "current", "limits", "safety", "sensing", "disturbance"):
+    for off in ("law", "current", "limits", "safety", "sensing", "disturbance", "faults"):
         assert off not in headers  # off and at defaults: not written ...
     # (the paper's hunting law at its defaults is left out like the options)
-    note = "# Off (defaults, not written): law, disturbance, current, limits, safety, sensing."
+    note = (
+        "# Off (defaults, not written): law, current, disturbance, faults, limits, safety, sensing."
+    )
     assert note in text
     assert not re.search(r"^[uvr] = 0\.0$", text, re.M)  # ... nor the hunters' rest state
     # every angle comment is the value in degrees
