@@ -23,9 +23,17 @@ def _in_layout_of(sim, arrays):
     """``arrays`` (this checkout's layout) as the other package's ``BatchArrays`` takes them.
 
     Before the typed bundle (issue #10) the arrays had no ``nominal`` row, ``slots`` had two
-    columns and ``law`` held (k, ring rate).
+    columns and ``law`` held (k, ring rate). An environment row of other options is cut to
+    the other package's entries, by name.
     """
     fields = arrays._asdict()
+    pkg = sim.__name__.split(".")[0]
+    old_env = getattr(importlib.import_module(f"{pkg}.options"), "ENV", None)
+    old_env = old_env or importlib.import_module(f"{pkg}.layout").ENV
+    if len(old_env) != fields["env"].shape[1]:  # another set of options: their entries by name
+        from usvhunt.options import ENV
+
+        fields["env"] = fields["env"][:, [ENV.index(name) for name in old_env]]
     cls = sim.BatchArrays
     names = getattr(cls, "_fields", None) or list(cls.__dataclass_fields__)
     if "nominal" not in names:
