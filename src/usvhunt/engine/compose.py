@@ -202,7 +202,7 @@ def make_hunter(config: KernelConfig):
     faults = config.option("faults")
     member, slot = faults.part("member"), faults.part("slot")
     faulty = member is not None  # build-time: no faults, no code
-    team = make_team(config)
+    team = config.option("faults").part("team")
     loads = make_loads(config)
     loaded = loads is not None  # build-time: no option with loads, no code
     # With perfect sensing the believed invader is the invader: the errors then take the
@@ -217,11 +217,12 @@ def make_hunter(config: KernelConfig):
         l_d, alpha_d0, alpha_rate, others, ground, buf, lawp, gains, vessel, nominal, dist,
         inputs, env,
     ):  # fmt: skip
-        rank, lost = i, False
         if faulty:  # the team without a lost hunter, and this hunter's place and slot in it
             rank, lost = member(t, i, env)
             alpha_d0 = slot(t, i, alpha_d0, others.shape[1], env)
-        crew = team(t, others, buf, env)
+            crew = team(t, others, buf, env)
+        else:
+            rank, lost, crew = i, False, others
         a_d = alpha_d0 + alpha_rate * t
         # An ideal hunter has no velocity of its own to feed the law's derivative.
         vx, vy = (0.0, 0.0) if kinematic else (vgx, vgy)
@@ -230,14 +231,16 @@ def make_hunter(config: KernelConfig):
         ex, ey = (target[0], target[1]) if truth else (px, py)
         e_l, e_a = errors(rank, x, y, ex, ey, l_d, a_d, crew, lawp)
         vdx, vdy = filt(i, others, ground, vdx, vdy, env)
-        if faulty and lost:  # out of the team: no desire, no error (it does not settle)
-            vdx, vdy, adx, ady, e_l, e_a = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        if faulty:
+            if lost:  # out of the team: no desire, no error (it does not settle)
+                vdx, vdy, adx, ady, e_l, e_a = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         if kinematic:
             course = atan2(vdy, vdx)
             # An ideal hunter also points along its motion: first-order alignment, 0.1 s.
             turn = KINEMATIC_TURN_RATE * wrap_angle(course - psi)
-            if faulty and lost:  # a lost ideal hunter stops where it is
-                course, turn = psi, 0.0
+            if faulty:
+                if lost:  # a lost ideal hunter stops where it is
+                    course, turn = psi, 0.0
             rates = (vdx, vdy, turn, 0.0, 0.0, 0.0, 0.0, 0.0)
             return rates, (e_l, e_a, math.hypot(vdx, vdy), 0.0, course, 0.0, 0.0), False
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d, du, dv, dr, saturated = drive(
