@@ -8,7 +8,8 @@ Runs each built-in (with its own gains, with ``tuned`` gains where that differs,
 kinematic hunters where the scenario allows them: no limits, no current) in both versions,
 in one process, and prints per scenario whether the recorded trajectories (hunters,
 invader, signals) are bit-identical, the largest difference if not, and every metric whose
-value differs. Exits 1 if any trajectory differs.
+value differs (a built-in the other copy lacks is named and skipped). Exits 1 if any
+trajectory differs.
 """
 
 from __future__ import annotations

@@ -19,21 +19,21 @@ import time
 import numpy as np
 
 
-def _env_width(pkg: str) -> int:
-    """Width of the package's environment row (in ``layout`` before the options declared it)."""
-    env = getattr(importlib.import_module(f"{pkg}.layout"), "ENV", None)
-    return len(env if env is not None else importlib.import_module(f"{pkg}.options").ENV)
-
-
-def _in_layout_of(sim, arrays, env_width):
+def _in_layout_of(sim, arrays):
     """``arrays`` (this checkout's layout) as the other package's ``BatchArrays`` takes them.
 
-    Versions before the typed bundle ``KernelArrays``: their arrays had no ``nominal`` row,
-    ``slots`` had two columns and ``law`` held (k, ring rate). The environment row grows as
-    options are added at its end, so an older package takes its first ``env_width`` entries.
+    Before the typed bundle ``KernelArrays`` the arrays had no ``nominal`` row, ``slots``
+    had two columns and ``law`` held (k, ring rate). An environment row of other options is cut to
+    the other package's entries, by name.
     """
     fields = arrays._asdict()
-    fields["env"] = fields["env"][:, :env_width]
+    pkg = sim.__name__.split(".")[0]
+    old_env = getattr(importlib.import_module(f"{pkg}.options"), "ENV", None)
+    old_env = old_env or importlib.import_module(f"{pkg}.layout").ENV
+    if len(old_env) != fields["env"].shape[1]:  # another set of options: their entries by name
+        from usvhunt.options import ENV
+
+        fields["env"] = fields["env"][:, [ENV.index(name) for name in old_env]]
     cls = sim.BatchArrays
     names = getattr(cls, "_fields", None) or list(cls.__dataclass_fields__)
     if "nominal" not in names:
@@ -60,7 +60,7 @@ def main() -> None:
     for name, pkg in (("old", "usvhunt_old"), ("new", "usvhunt")):
         sim = importlib.import_module(f"{pkg}.simulation")
         eng = importlib.import_module(f"{pkg}.engine")
-        impls[name] = (sim, eng.KernelConfig(), _in_layout_of(sim, arrays, _env_width(pkg)))
+        impls[name] = (sim, eng.KernelConfig(), _in_layout_of(sim, arrays))
     kw = {"dt": 0.01, "record_every": None, "parallel": args.threads > 1}
     kw["threads"] = args.threads
     for sim, config, arr in impls.values():

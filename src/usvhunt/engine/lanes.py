@@ -37,7 +37,7 @@ from ..layout import (
     STATE_Y,
 )
 from ..options import N_ENV
-from .compose import env_width, ground_velocity, make_hunter, make_invader
+from .compose import env_width, ground_velocity, make_hunter, make_invader, make_team
 from .config import KernelConfig
 from .integrate import axpy, axpy_lanes, increment, rk4_combine_lanes
 from .observe import gather, observe_lanes, path_lanes, record, record_row
@@ -62,15 +62,16 @@ def make_block_rates(config: KernelConfig):
     """The right-hand side of a block of lanes, for ``config``.
 
     ``rates(t, b0, xs, ps, ipar, nominal, env, estimate, dist, inputs, *scratch, ks, qs,
-    signals, io)``: hunters ``xs`` (8, N, L) and invaders ``ps`` (L, n_p) of scenarios b0 …
-    b0 + L − 1 → hunter rates ``ks`` (8, N, L), :data:`~usvhunt.layout.SIGNALS` and the
-    saturation flag ``signals`` (8, N, L), invader rates ``qs`` (L, n_p) and signals ``io``
-    (L, 7). ``ipar`` … ``inputs`` are the batch's rows (B, …) of
+    signals, io, team_rows)``: hunters ``xs`` (8, N, L) and invaders ``ps`` (L, n_p) of
+    scenarios b0 … b0 + L − 1 → hunter rates ``ks`` (8, N, L), :data:`~usvhunt.layout.SIGNALS`
+    and the saturation flag ``signals`` (8, N, L), invader rates ``qs`` (L, n_p) and signals
+    ``io`` (L, 7). ``ipar`` … ``inputs`` are the batch's rows (B, …) of
     :class:`~usvhunt.layout.KernelArrays`; ``scratch`` is :func:`scratch`'s tuple: ``seen``
     (:data:`N_SEEN` = 10, L) what the hunters believe of the invader and the current,
     ``ground`` (4, N, L) each hunter's :data:`~usvhunt.layout.GROUND`, ``slots`` (3, N, L)
     and the block's parameter rows across lanes, ``law_rows``, ``gains_rows``,
-    ``vessel_rows``, ``nominal_rows``, ``env_rows`` (W, L).
+    ``vessel_rows``, ``nominal_rows``, ``env_rows`` (W, L); ``team_rows`` (8, N, L) is
+    scratch for the team each hunter's law sees (:func:`~usvhunt.engine.compose.make_team`).
     """
     invader = make_invader(config)
     hunter = make_hunter(config)
@@ -90,6 +91,7 @@ def make_block_rates(config: KernelConfig):
     def rates(
         t, b0, xs, ps, ipar, nominal, env, estimate, dist, inputs, seen, ground, slots,
         law_rows, gains_rows, vessel_rows, nominal_rows, env_rows, ks, qs, signals, io,
+        team_rows,
     ):  # fmt: skip
         n, n_lanes = xs.shape[1], xs.shape[2]
         for lane in range(n_lanes):  # the invader once per scenario
@@ -112,9 +114,9 @@ def make_block_rates(config: KernelConfig):
                     t, i, *state_of(xs, i, lane), *ground_of(ground, i, lane),
                     target_of(seen, lane), ps[lane, STATE_X], ps[lane, STATE_Y],
                     flow_of(seen, lane), *slot_of(slots, i, lane), xs[:, :, lane],
-                    ground[:, :, lane], law_row(law_rows, lane), gains_row(gains_rows, lane),
-                    vessel_row(vessel_rows, lane), nominal_row(nominal_rows, lane), dist[b],
-                    inputs[b], env_row(env_rows, lane),
+                    ground[:, :, lane], team_rows[:, :, lane], law_row(law_rows, lane),
+                    gains_row(gains_rows, lane), vessel_row(vessel_rows, lane),
+                    nominal_row(nominal_rows, lane), dist[b], inputs[b], env_row(env_rows, lane),
                 )  # fmt: skip
                 _store(ks, signals, i, lane, rate, sig, saturated)
 
@@ -263,6 +265,9 @@ def make_run_block(config: KernelConfig, block: int):
     rates = make_block_rates(config)
     n_env = env_width(config) or N_ENV  # build-time: the entries the hunters read
     fix = config.option("sensing").part("fix")
+    sees = config.option("faults").part("sees")
+    blinded = sees is not None  # build-time: no dropout, no test
+    team = make_team(config)
     law_sample = config.law.compiled_sample
     memory = config.law.sample is not None  # build-time: no call for a law without memory
 
@@ -285,9 +290,10 @@ def make_run_block(config: KernelConfig, block: int):
             np.empty((n_lanes, n_p)), np.empty((n_lanes, n_p)), np.empty((4, n_lanes, n_p)),
             np.empty((n_lanes, N_INVADER_SIGNALS)), np.empty((n, N_STATE)),
             np.empty((n, N_SIGNALS)), np.empty((_N_ACC, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
+            np.empty((N_STATE, n, n_lanes)),
         )  # fmt: skip
         rows = scratch(arrays, n_lanes, n_env)
-        xs, xt, ks, signals, ps, pt, qs, io, hrow, srow, acc, active = borrow(own)
+        xs, xt, ks, signals, ps, pt, qs, io, hrow, srow, acc, active, team_rows = borrow(own)
         work = borrow(rows)
         law_rows = work[_LAW_ROWS]
         a = borrow(arrays)
@@ -305,14 +311,19 @@ def make_run_block(config: KernelConfig, block: int):
             t = step * dt
             for lane in range(n_lanes):
                 b = b0 + lane
-                fix(step, t, ps[lane], a.estimate[b], a.noise[b], a.env[b])
+                if blinded:  # no fix in a sensing dropout
+                    if sees(t, a.env[b]):
+                        fix(step, t, ps[lane], a.estimate[b], a.noise[b], a.env[b])
+                else:
+                    fix(step, t, ps[lane], a.estimate[b], a.noise[b], a.env[b])
                 if memory:  # the law's memory: in the block's copy of its rows (rates reads it)
-                    law_sample(step, t, xs[:, :, lane], law_rows[:, lane])
+                    law_sample(step, t, team(t, xs[:, :, lane], team_rows[:, :, lane], a.env[b]),
+                               law_rows[:, lane])  # fmt: skip
             # Two call sites of the right-hand side, the step point and then the three inner
             # stages (``rates`` is not inlined, so the second costs no compile time).
             rates(
                 t, b0, xs, ps, a.invader_par, a.nominal, a.env, a.estimate, a.disturbance,
-                a.inputs, *work, ks[0], qs[0], signals, io,
+                a.inputs, *work, ks[0], qs[0], signals, io, team_rows,
             )  # fmt: skip
             # A call that continues a run starts at the step point its predecessor ended
             # on, and observed: each point counts once.
@@ -332,6 +343,7 @@ def make_run_block(config: KernelConfig, block: int):
                 rates(
                     t + c, b0, xt, pt, a.invader_par, a.nominal, a.env, a.estimate,
                     a.disturbance, a.inputs, *work, ks[stage], qs[stage], signals, io,
+                    team_rows,
                 )  # fmt: skip
             path_lanes(sixth, ks, st, b0, active, acc[_ACC_PATH])
             rk4_combine_lanes(xs, sixth, ks, active)
