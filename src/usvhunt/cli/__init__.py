@@ -364,6 +364,11 @@ def _point_label(values: dict) -> str:
 def _cmd_benchmark(args: argparse.Namespace) -> int:
     from . import benchmark
 
+    if args.map:  # failure maps instead of the leaderboard
+        from . import failure_map
+
+        return failure_map.command(args)
+
     out = Path(args.out)
     lists = (args.laws, args.vessels, args.scenarios)
     # No lists on a benchmark directory: rebuild its leaderboard from the cells it holds.
@@ -486,12 +491,12 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     out = _out_file(args, (".gif", ".mp4"), "animation")
     # fps, speed and size are checked before the run, not after it.
     check_animation_options(out, fps=args.fps, speed=args.speed, size=args.size,
-                            t_final=sc.t_final)  # fmt: skip
+                            t_final=sc.t_final, polar=args.polar)  # fmt: skip
     result = simulate(sc)
     n_frames = frame_count(sc.t_final, fps=args.fps, speed=args.speed)
     progress = None if args.quiet or n_frames < 50 else _progress_bar("frames")
     written = animate(result, out, fps=args.fps, speed=args.speed, size=args.size,
-                      progress=progress)  # fmt: skip
+                      polar=args.polar, progress=progress)  # fmt: skip
     if written != out:
         print(f"usvhunt: ffmpeg not found, wrote a GIF instead of {out}", file=sys.stderr)
     print(f"wrote {written} ({n_frames} frames)")
@@ -713,6 +718,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="numba threads per chunk (default: all cores in-process)")  # fmt: skip
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from . import failure_map
+
+    failure_map.add_arguments(p)
     p.set_defaults(func=_cmd_benchmark)
 
     p = sub.add_parser("bench", help="measure the engine's throughput (vehicle-steps/s)")
@@ -754,6 +762,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--speed", type=_positive_float, default=10.0, help="simulated seconds per second"
     )
     p.add_argument("--size", type=_positive_int, default=480, help="frame size in pixels")
+    p.add_argument("--polar", action="store_true",
+                   help="add the invader-frame panel (range and angle round the invader) "
+                   "beside the world view; frames twice as wide")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_animate)
 

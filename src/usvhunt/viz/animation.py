@@ -30,7 +30,7 @@ from matplotlib.patches import Circle, Polygon
 from ..errors import ConfigError, check_integer, check_positive
 from ..output import atomic_path
 from ..scenario import Scenario
-from .plots import INVADER_COLOR, hull_outline, hunter_styles
+from .plots import INVADER_COLOR, hull_outline, hunter_styles, polar_angle, range_and_bearing
 
 #: Suffixes :func:`animate` writes.
 FORMATS = (".gif", ".mp4")
@@ -166,7 +166,7 @@ def _draw(ax, scenario: Scenario, t: float, now: np.ndarray, trail: np.ndarray, 
     ax.set_xlabel("x [m]", labelpad=1)
     ax.set_ylabel("y [m]")
     fig = ax.figure
-    size = round(fig.get_figwidth() * fig.dpi)
+    size = round(fig.get_figheight() * fig.dpi)  # the frame's height: its width with a polar panel
     ax.set_title(
         f"{scenario.name}  t = {t:6.1f} s", family="monospace",
         fontsize="medium" if size >= 400 else "x-small",
@@ -183,16 +183,57 @@ def _draw(ax, scenario: Scenario, t: float, now: np.ndarray, trail: np.ndarray, 
     )  # fmt: skip
 
 
-def _figure(size: int, n_hunters: int, dpi: int = 100):
-    fig = Figure(figsize=(size / dpi, size / dpi), dpi=dpi)
+def _draw_polar(
+    pax, scenario: Scenario, t: float, now: np.ndarray, trail: np.ndarray, rmax: float
+) -> None:
+    """Draw the invader-frame panel of one frame on the polar axes ``pax``.
+
+    Range radial [m] up to ``rmax``, the polar angle about the invader (earth axes, as
+    :func:`usvhunt.viz.plots.plot_invader_frame`); ``now`` and ``trail`` as in
+    :func:`_draw`. The desired ring dashed, each hunter's slot a cross.
+    """
+    n = scenario.n_hunters
+    styles = hunter_styles(n)
+    r_now, a_now = range_and_bearing(now[:n, :2], now[-1, :2])
+    r_tr, a_tr = range_and_bearing(trail[:, :n, :2], trail[:, -1, :2])
+    theta = polar_angle(a_tr)
+    circle = np.linspace(0.0, 2.0 * np.pi, 181)
+    for radius in sorted({h.l_d for h in scenario.hunters}):
+        pax.plot(circle, np.full_like(circle, radius), ls="--", color="0.45", lw=1)
+    slots = scenario.assigned_slots() + scenario.ring_rate * t
+    for i in range(n):
+        color = styles[i]["color"]
+        pax.plot(slots[i] + math.pi, scenario.hunters[i].l_d, "x", color=color, ms=7, mew=2)
+        pax.plot(theta[:, i], r_tr[:, i], color=color, ls=styles[i]["ls"], lw=1.2, alpha=0.8)
+        pax.plot(a_now[i] + math.pi, r_now[i], "o", color=color, mec="k", mew=0.6, ms=6)
+    pax.plot(0.0, 0.0, "*", color=INVADER_COLOR, mec="k", mew=0.5, ms=11)
+    pax.set_rlim(0.0, rmax)
+    pax.tick_params(labelsize="x-small")
+    pax.set_title("invader frame: range [m], angle", fontsize="small")
+
+
+def _figure(size: int, n_hunters: int, dpi: int = 100, polar: bool = False):
+    """The frame's figure, canvas and world axes (and, ``polar``, the invader-frame axes).
+
+    A frame is ``size`` × ``size`` pixels, or 2·``size`` × ``size`` with the polar panel
+    on the right.
+    """
+    width = 2 * size if polar else size
+    fig = Figure(figsize=(width / dpi, size / dpi), dpi=dpi)
     canvas = FigureCanvasAgg(fig)
     # Fixed margins in pixels (tick labels do not scale with the frame); the legend strip
     # under the x label grows with the number of hunters.
     _, rows = _legend_layout(n_hunters, size)
     bottom_px = 50 + 12 * rows
-    left, bottom, right, top = 56 / size, bottom_px / size, 12 / size, 24 / size
-    ax = fig.add_axes((left, bottom, 1.0 - left - right, 1.0 - bottom - top))
-    return fig, canvas, ax
+    left, bottom, right, top = 56 / width, bottom_px / size, 12 / width, 24 / size
+    half = size / width  # the world view's share of the width
+    ax = fig.add_axes((left, bottom, half - left - right, 1.0 - bottom - top))
+    if not polar:
+        return fig, canvas, ax
+    pad, title = 40 / width, 36 / size  # room for the angle labels and the panel's title
+    height = 1.0 - bottom - top - title
+    pax = fig.add_axes((half + pad, bottom, half - 2 * pad, height), projection="polar")
+    return fig, canvas, (ax, pax)
 
 
 def _rgb(canvas: FigureCanvasAgg) -> np.ndarray:
@@ -234,6 +275,20 @@ def frame_times(t_final: float, *, fps: float, speed: float) -> np.ndarray:
     return np.linspace(0.0, t_final, frame_count(t_final, fps=fps, speed=speed))
 
 
+def polar_limits(result, idx: np.ndarray, *, smooth: int) -> np.ndarray:
+    """Radial limits [m] of the polar panel at the frames ``idx``, shape (F,).
+
+    Each frame needs the largest hunter range and 1.2 × the largest slot radius; the limit
+    is a moving average of the running maximum of that need over ±``smooth`` frames (as
+    :func:`frame_views`), so it changes smoothly and no hunter leaves the panel.
+    """
+    ring = max(h.l_d for h in result.scenario.hunters)
+    rng, _ = range_and_bearing(result.hunters[idx, :, :2], result.invader[idx, :2])
+    rng = np.where(np.isfinite(rng), rng, 0.0)
+    need = np.maximum(rng.max(axis=1), 1.2 * ring) * 1.05
+    return _moving(_moving(need, smooth, np.max), smooth, np.mean)
+
+
 def frame_plan(
     result, *, fps: float = 15.0, speed: float = 10.0, view: str = "follow"
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -265,24 +320,32 @@ def render_frames(
     trail: float = 30.0,
     size: int = 480,
     view: str = "follow",
+    polar: bool = False,
     progress: Progress | None = None,
 ):
     """Yield the frames of ``result`` as RGB arrays (size, size, 3), uint8.
 
     ``speed`` simulated seconds per video second, ``fps`` frames per video second,
     ``trail`` seconds of path behind each vessel, ``view`` as in :func:`frame_plan`;
-    ``progress(done, total)`` after each frame.
+    ``polar`` adds the invader-frame panel (:func:`_draw_polar`) on the right, making
+    frames (size, 2·size, 3); ``progress(done, total)`` after each frame.
     """
     check_positive("trail", trail)
     check_integer("size", size, MIN_SIZE)  # pixels
     idx, views = frame_plan(result, fps=fps, speed=speed, view=view)
     sc = result.scenario
     poses = np.concatenate([result.hunters[..., :3], result.invader[:, None, :3]], axis=1)
-    _, canvas, ax = _figure(size, sc.n_hunters)
+    _, canvas, axes = _figure(size, sc.n_hunters, polar=polar)
+    ax, pax = axes if polar else (axes, None)
+    rmax = polar_limits(result, idx, smooth=max(1, round(fps))) if polar else None
     for done, (k, limits) in enumerate(zip(idx, views, strict=True), start=1):
         ax.clear()
         first = np.searchsorted(result.time, result.time[k] - trail)
-        _draw(ax, sc, float(result.time[k]), poses[k], poses[first : k + 1], limits)
+        t = float(result.time[k])
+        _draw(ax, sc, t, poses[k], poses[first : k + 1], limits)
+        if polar:
+            pax.clear()
+            _draw_polar(pax, sc, t, poses[k], poses[first : k + 1], float(rmax[done - 1]))
         yield _rgb(canvas)
         if progress is not None:
             progress(done, idx.size)
@@ -302,6 +365,7 @@ def animate(
     trail: float = 30.0,
     size: int = 480,
     view: str = "follow",
+    polar: bool = False,
     progress: Progress | None = None,
 ) -> Path:
     """Write ``result`` as an animation to ``out`` (``.gif`` or ``.mp4``) atomically.
@@ -313,12 +377,13 @@ def animate(
     """
     out = check_animation_options(
         out, fps=fps, speed=speed, trail=trail, size=size, view=view,
-        t_final=float(result.time[-1]),
+        t_final=float(result.time[-1]), polar=polar,
     )  # fmt: skip
-    opts = {"fps": fps, "speed": speed, "trail": trail, "size": size, "view": view}
+    opts = {"fps": fps, "speed": speed, "trail": trail, "size": size, "view": view,
+            "polar": polar}  # fmt: skip
     frames = render_frames(result, **opts, progress=progress)
     if out.suffix.lower() == ".mp4":
-        _write_mp4(frames, out, fps=fps, size=size)
+        _write_mp4(frames, out, fps=fps, size=size, width=2 * size if polar else size)
     else:
         _write_gif(frames, out, fps=fps)
     return out
@@ -333,6 +398,7 @@ def check_animation_options(
     size: int = 480,
     view: str = "follow",
     t_final: float | None = None,
+    polar: bool = False,
 ) -> Path:
     """Check the options of :func:`animate` before anything is simulated or drawn.
 
@@ -359,14 +425,17 @@ def check_animation_options(
         _check_gif_fps(fps)
     if t_final is not None:
         n_frames = frame_count(t_final, fps=fps, speed=speed)
-        check_animation_size(n_frames, size=size, suffix=suffix)
+        check_animation_size(n_frames, size=size, suffix=suffix, width=2 * size if polar else None)
     return out
 
 
-def check_animation_size(n_frames: int, *, size: int, suffix: str) -> None:
+def check_animation_size(
+    n_frames: int, *, size: int, suffix: str, width: int | None = None
+) -> None:
     """Refuse, before anything is drawn, an animation that cannot fit in memory or time.
 
-    ``n_frames`` frames (:func:`frame_times`) of ``size`` x ``size`` pixels: a GIF holds
+    ``n_frames`` frames (:func:`frame_times`) of ``width`` (default ``size``) x ``size``
+    pixels: a GIF holds
     every frame quantised (one byte per pixel) until it is written, which may take at most
     :data:`~usvhunt.simulation.RECORD_MEMORY_FRACTION` of the available memory, as a run's
     records; any animation may take at most :data:`~usvhunt.simulation.MAX_RUN_SECONDS`
@@ -381,12 +450,13 @@ def check_animation_size(n_frames: int, *, size: int, suffix: str) -> None:
     )  # fmt: skip
 
     problems = []
-    need = n_frames * size * size if suffix == ".gif" else 0
+    width = size if width is None else width
+    need = n_frames * width * size if suffix == ".gif" else 0
     if need > SMALL_RECORD_BYTES:
         available = available_memory()
         if need > RECORD_MEMORY_FRACTION * available:
             problems.append(
-                f"a GIF holds its {n_frames} frames of {size}x{size} px in memory before it "
+                f"a GIF holds its {n_frames} frames of {width}x{size} px in memory before it "
                 f"is written: {need / 2**30:.3g} GiB, more than {RECORD_MEMORY_FRACTION:g} of "
                 f"the {available / 2**30:.3g} GiB available"
             )
@@ -421,11 +491,12 @@ def _write_gif(frames, out: Path, *, fps: float) -> None:
         _save_gif(frames, tmp, fps=fps)
 
 
-def _write_mp4(frames, out: Path, *, fps: float, size: int) -> None:
+def _write_mp4(frames, out: Path, *, fps: float, size: int, width: int | None = None) -> None:
     with atomic_path(out) as tmp:
         cmd = [
             "ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
-            "-s", f"{size}x{size}", "-r", f"{fps:g}", "-i", "-", "-an", "-vcodec", "libx264",
+            "-s", f"{size if width is None else width}x{size}", "-r", f"{fps:g}", "-i", "-",
+            "-an", "-vcodec", "libx264",
             "-pix_fmt", "yuv420p", "-f", "mp4", str(tmp),
         ]  # fmt: skip
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -447,7 +518,9 @@ def gif_bytes(result, **options) -> bytes:
     fps = options.get("fps", 15.0)
     _check_gif_fps(fps)
     n_frames = frame_count(float(result.time[-1]), fps=fps, speed=options.get("speed", 10.0))
-    check_animation_size(n_frames, size=options.get("size", 480), suffix=".gif")
+    size = options.get("size", 480)
+    width = 2 * size if options.get("polar", False) else None
+    check_animation_size(n_frames, size=size, suffix=".gif", width=width)
     buf = io.BytesIO()
     _save_gif(render_frames(result, **options), buf, fps=fps)
     return buf.getvalue()

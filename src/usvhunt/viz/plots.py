@@ -327,11 +327,92 @@ def plot_separation(result, ax=None):
     return fig
 
 
+def range_and_bearing(hunters_xy: np.ndarray, invader_xy: np.ndarray):
+    """Range l_i [m] and bearing α_i [rad] of hunters to the invader, eq. (4), vectorised.
+
+    ``hunters_xy`` (..., N, 2) and ``invader_xy`` (..., 2) positions [m]; returns two
+    arrays of shape (..., N): l_i = |p_p − p_i| and α_i = atan2(y_p − y_i, x_p − x_i),
+    the bearing *from the hunter to the invader*, in (−π, π]. The hunter sits at
+    p_p − l_i (cos α_i, sin α_i): in the invader's frame (earth axes, the invader at the
+    origin) its polar angle is α_i + π.
+    """
+    d = np.asarray(invader_xy, dtype=float)[..., None, :] - np.asarray(hunters_xy, dtype=float)
+    return np.hypot(d[..., 0], d[..., 1]), np.arctan2(d[..., 1], d[..., 0])
+
+
+def invader_frame(result) -> tuple[np.ndarray, np.ndarray]:
+    """Each hunter's range l_i [m] and bearing α_i [rad] at every sample, shapes (T, N).
+
+    :func:`range_and_bearing` of the recorded hunter and invader positions.
+    """
+    return range_and_bearing(result.hunters[..., :2], result.invader[:, :2])
+
+
+def polar_angle(alpha: np.ndarray) -> np.ndarray:
+    """The polar angle α + π [rad] about the invader, unwrapped along axis 0 (time).
+
+    Unwrapped so that a trace crossing the angle 0 is drawn across it, not round the
+    circle the other way.
+    """
+    return np.unwrap(np.asarray(alpha) + np.pi, axis=0)
+
+
+def plot_invader_frame(result, ax=None):
+    """The hunters round the invader: range radial, polar angle round it, one trace each.
+
+    A polar view in the invader's frame (earth axes translated with the invader, which
+    sits at the centre; angle α_i + π, counter-clockwise from the earth x axis, so the
+    picture is the world view with the invader held still): a hunter closing in on its slot
+    spirals onto the desired ring (dashed, radius l_d), an uneven ring shows as a gap in
+    angle, and a hunter circling at a wrong range as a circle off the ring. Starts are
+    circles, final positions filled dots, the slots at the end crosses.
+    """
+    if ax is None:
+        fig, ax = new_figure(figsize=(8.6, 6.0), subplot_kw={"projection": "polar"})
+    fig = ax.figure
+    sc = result.scenario
+    styles = hunter_styles(sc.n_hunters)
+    rng, alpha = invader_frame(result)
+    theta = polar_angle(alpha)
+    for i in range(sc.n_hunters):
+        st = styles[i]
+        ax.plot(theta[:, i], rng[:, i], color=st["color"], ls=st["ls"], lw=1.2,
+                label=f"hunter {i}")  # fmt: skip
+        ax.plot(theta[0, i], rng[0, i], "o", mfc="none", color=st["color"], ms=5)
+        ax.plot(theta[-1, i], rng[-1, i], "o", color=st["color"], ms=5)
+    slots = sc.assigned_slots() + sc.ring_rate * result.time[-1]
+    circle = np.linspace(0.0, 2.0 * np.pi, 361)
+    radii = sorted({h.l_d for h in sc.hunters})
+    for radius in radii:
+        ax.plot(circle, np.full_like(circle, radius), ls="--", color="0.4", lw=1.0)
+    for i, h in enumerate(sc.hunters):
+        ax.plot(slots[i] + np.pi, h.l_d, "x", color=styles[i]["color"], ms=8, mew=2)
+    ax.plot(0.0, 0.0, "*", color=INVADER_COLOR, ms=12, mec="k", mew=0.5)
+    top = float(np.nanmax(rng)) if np.isfinite(rng).any() else max(radii)
+    ax.set_rlim(0.0, 1.05 * max(top, max(radii)))
+    ax.set_title(f"{sc.name}: hunters round the invader\n(range [m] radial; angle about the "
+                 "invader, earth axes)", fontsize=10)  # fmt: skip
+    handles, _ = ax.get_legend_handles_labels()
+    ring = ", ".join(f"{r:g}" for r in radii)
+    key = [
+        Line2D([], [], marker="*", ls="", color=INVADER_COLOR, mec="k", ms=10, label="invader"),
+        Line2D([], [], marker="o", ls="", mfc="none", color="0.3", ms=5, label="start"),
+        Line2D([], [], marker="o", ls="", color="0.3", ms=5, label=f"at {result.time[-1]:g} s"),
+        Line2D([], [], marker="x", ls="", color="0.3", ms=8, mew=2,
+               label=f"slot at {result.time[-1]:g} s"),
+        Line2D([], [], ls="--", color="0.4", label=f"desired ring l_d = {ring} m"),
+    ]  # fmt: skip
+    legend_outside(ax, handles + key, bbox_to_anchor=(1.1, 1.0),
+                   ncol=2 if sc.n_hunters > 14 else 1)  # fmt: skip
+    return fig
+
+
 FIGURES: dict[str, Callable] = {
     "trajectories": plot_trajectories,
     "errors": plot_errors,
     "headings": plot_headings,
     "inputs": plot_inputs,
+    "invader_frame": plot_invader_frame,
 }
 #: Figures a scenario gets on top of :data:`FIGURES`, keyed by the feature that adds them.
 FEATURE_FIGURES: dict[str, dict[str, Callable]] = {"safety": {"separation": plot_separation}}
@@ -360,7 +441,8 @@ def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
 def save_figures(result, out_dir: str | Path) -> list[Path]:
     """Write the figures of :func:`figures_for` as ``NAME.png`` into ``out_dir``.
 
-    trajectories, errors, headings and inputs, and separation with a safety radius;
+    trajectories, errors, headings, inputs and invader_frame, and separation with a safety
+    radius;
     returns the paths written.
     """
     out_dir = Path(out_dir)
