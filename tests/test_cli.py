@@ -25,7 +25,7 @@ def test_run_writes_metrics_and_figures(tmp_path, capsys):
     assert metrics["scenario"] == "paper-constant" and metrics["hunters"] == 3
     assert len(metrics["final_distance_error_m"]) == 3
     assert abs(sum(metrics["final_spacing_rad"]) - 2 * 3.141592653589793) < 1e-9
-    for name in ("trajectories", "errors", "headings", "inputs"):
+    for name in ("trajectories", "errors", "headings", "inputs", "invader_frame"):
         png = (out / f"{name}.png").read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert (out / "trajectory.nc").stat().st_size > 0

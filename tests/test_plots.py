@@ -253,7 +253,7 @@ def test_twelve_hunters_get_distinguishable_styles():
 def test_crossing_gets_a_separation_panel():
     result = fake_result("crossing")
     assert list(plots.figures_for(result.scenario)) == [
-        "trajectories", "errors", "headings", "inputs", "separation",
+        "trajectories", "errors", "headings", "inputs", "invader_frame", "separation",
     ]  # fmt: skip
     assert "separation" not in plots.figures_for(usvhunt.get_scenario("paper-constant"))
     x, y = result.state("x"), result.state("y")

@@ -21,7 +21,7 @@ from usvhunt.viz.report import build_report, write_report
 
 from ._artifacts import keep
 
-FIGURE_IDS = {"fig-trajectories", "fig-errors", "fig-headings", "fig-inputs"}
+FIGURE_IDS = {"fig-trajectories", "fig-errors", "fig-headings", "fig-inputs", "fig-invader_frame"}
 
 
 class Collect(HTMLParser):
@@ -56,7 +56,7 @@ def test_report_is_self_contained(report_html):
     page = Collect()
     page.feed(report_html)
     assert FIGURE_IDS | {"metrics", "scenario-toml", "animation", "summary"} <= page.ids
-    assert len(page.srcs) == 5 and all(s.startswith("data:image/") for s in page.srcs)
+    assert len(page.srcs) == 6 and all(s.startswith("data:image/") for s in page.srcs)
     assert not page.hrefs
     text = re.sub(r"data:image/[a-z]+;base64,[A-Za-z0-9+/=]+", "", report_html)
     assert "http" not in text and "//" not in text and "url(" not in text
@@ -64,7 +64,7 @@ def test_report_is_self_contained(report_html):
     assert 'name = "paper-sinusoidal"' in html.unescape(report_html)  # the scenario as TOML
     # Click to enlarge without script: one hidden checkbox + label per image.
     assert "<script" not in report_html
-    for name in ("trajectories", "errors", "headings", "inputs", "animation"):
+    for name in ("trajectories", "errors", "headings", "inputs", "invader_frame", "animation"):
         assert f'<input type="checkbox" class="zoom" id="zoom-{name}">' in report_html
         assert f'<label for="zoom-{name}"' in report_html
     assert "input.zoom:checked + label" in report_html
