@@ -241,6 +241,11 @@ def test_the_map_files_are_written(small_map):
     assert manifest["family"] == "limits" and manifest["maps"][0]["values"] == [1.0, 2.0, 4.0]
     csv = pd.read_csv(small_map / "cells.csv")
     assert list(csv.columns) == list(fm.CELL_COLUMNS) and len(csv) == 6
+    back = fm.read_maps(small_map)
+    pd.testing.assert_frame_equal(back.cells, pd.read_parquet(small_map / "cells.parquet"))
+    assert back.specs[0].speeds == (0.3, 1.3) and back.specs[0].seed == 3
+    with pytest.raises(ConfigError, match="not a usvhunt failure-map manifest"):
+        fm.read_maps(small_map.parent)
 
 
 def test_the_map_axes_are_where_they_belong(small_map):

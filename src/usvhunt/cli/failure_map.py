@@ -488,6 +488,34 @@ def _manifest(result: MapResult) -> dict[str, Any]:
     }
 
 
+def read_maps(out: str | Path) -> MapResult:
+    """The :class:`MapResult` a map directory holds (its tables and the specs of map.json).
+
+    To draw its figures again (:func:`map_figures`) or read it from Python.
+    """
+    import json
+
+    import pandas as pd
+
+    out = Path(out)
+    path = out / MANIFEST
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if data.get("format") != FORMAT:
+            raise ValueError(f"format {data.get('format')!r}, not {FORMAT}")
+        specs = tuple(
+            MapSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in m.items()})
+            for m in data["maps"]
+        )
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ConfigError(f"{path}: not a usvhunt failure-map manifest: {exc}") from None
+    return MapResult(
+        cells=pd.read_parquet(out / "cells.parquet"),
+        runs=pd.read_parquet(out / "runs.parquet"),
+        specs=specs,
+    )
+
+
 def write_maps(result: MapResult, out: str | Path, *, figures: bool = True) -> list[Path]:
     """Write the tables, the Markdown, the manifest and (``figures``) the heat maps."""
     from ..output import atomic_path, write_json, write_text
