@@ -292,7 +292,8 @@ def test_the_heat_maps_share_one_fixed_colour_scale():
     cells = pd.DataFrame([
         {"axis": "noise", "vessel": "paper", "law": "paper", "i": i, "j": j,
          "success_rate": 0.25 * i, "success_ci_low": 0.0, "success_ci_high": 1.0,
-         "score_mean": 0.1 * j, "top_speed_mps": 0.8, "ring_radius_m": 3.0}
+         "score_mean": 0.1 * j, "final_distance_error_median_m": 0.05 * (1 + i + 3 * j),
+         "band_m": 0.1, "top_speed_mps": 0.8, "ring_radius_m": 3.0}
         for i in range(3) for j in range(2)
     ])  # fmt: skip
     spec = fm.MapSpec(axis="noise", laws=("paper",), vessels=("paper",), speeds=(0.1, 0.2, 0.3),
@@ -300,10 +301,14 @@ def test_the_heat_maps_share_one_fixed_colour_scale():
     fig = fm.map_figure(fm.MapResult(cells=cells, runs=pd.DataFrame(), specs=(spec,)), spec,
                         "paper")  # fmt: skip
     images = [im for ax in fig.axes for im in ax.get_images()]
-    assert len(images) == 2
-    for im in images:
+    assert len(images) == 3
+    for im in images[:2]:
         assert im.get_clim() == (0.0, 100.0)
+    assert images[2].get_clim() == fm.ERROR_RANGE
+    for im in images:
         assert im.get_array().shape == (2, 3)  # y rows, speed columns
     np.testing.assert_allclose(images[0].get_array()[1], [0, 25, 50])
+    np.testing.assert_allclose(images[1].get_array()[:, 0], [0, 10])
+    np.testing.assert_allclose(images[2].get_array()[1], [2.0, 2.5, 3.0])  # errors in bands
     texts = [t.get_text() for t in fig.axes[0].texts]
     assert "50 %\n[0, 100]" in texts

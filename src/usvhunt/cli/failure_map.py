@@ -94,7 +94,7 @@ AXES: dict[str, Axis] = {
             "current",
             "current speed / top speed",
             "speed of a uniform current the law ignores, over the hunters' top speed",
-            (0.0, 0.05, 0.1, 0.2, 0.4),
+            (0.0, 0.005, 0.01, 0.02, 0.05),
             0.0,
             False,
         ),
@@ -333,6 +333,7 @@ CELL_COLUMNS = {
     "value_si": "y value in SI units (start distance m, σ m, current m/s)",
     "top_speed_mps": "hunters' top speed [m/s] (steady surge at full thrust)",
     "ring_radius_m": "ring radius l_d [m]",
+    "band_m": "the settling band's distance tolerance [m]",
     "runs": "runs in the cell",
     "seed": "root seed of the draws",
     "failed": "runs that diverged or were invalid",
@@ -425,6 +426,7 @@ def compute_maps(
                             "value_si": cond["value_si"],
                             "top_speed_mps": scale.top_speed,
                             "ring_radius_m": scale.ring_radius,
+                            "band_m": scale.band,
                             "seed": spec.seed,
                             **cell_summary(frame),
                         }
@@ -610,24 +612,30 @@ def _slug(ref: str) -> str:
     return slug(ref)
 
 
-def map_figure(result: MapResult, spec: MapSpec, law: str) -> Any:
-    """The heat maps of ``law`` in ``spec``: one row per hull, success and score columns.
+#: The fixed colour range of the error panel, in settling bands (logarithmic).
+ERROR_RANGE = (0.01, 100.0)
 
-    Cells coloured on one fixed 0–100 % scale (a colour bar per column), annotated with
-    the rate and its Wilson interval (success) or the mean score; x the invader's speed
-    over the top speed, y the axis' relative unit.
+
+def map_figure(result: MapResult, spec: MapSpec, law: str) -> Any:
+    """The heat maps of ``law`` in ``spec``: one row per hull, three panels in each.
+
+    Success rate (annotated with its Wilson interval) and mean score on one fixed 0–100 %
+    colour scale, and the median final max |e_l| in settling bands on a fixed logarithmic
+    scale (:data:`ERROR_RANGE`; below 1 the hunters end inside the band), which still
+    ranks the cells where nothing succeeds; x the invader's speed over the top speed, y the
+    axis' relative unit.
     """
+    from matplotlib.colors import LogNorm
     from matplotlib.figure import Figure
 
     cells = result.cells
     n = len(spec.vessels)
     fig = Figure(
-        figsize=(4.2 + 1.1 * len(spec.speeds) * 2, 0.6 + (0.9 + 0.55 * len(spec.values)) * n),
+        figsize=(5.0 + 1.05 * len(spec.speeds) * 3, 0.7 + (0.9 + 0.55 * len(spec.values)) * n),
         layout="constrained",
     )
-    axes = fig.subplots(n, 2, squeeze=False)
+    axes = fig.subplots(n, 3, squeeze=False)
     axis = AXES[spec.axis]
-    image = None
     for row, vessel in enumerate(spec.vessels):
         part = cells[
             (cells["axis"] == spec.axis) & (cells["vessel"] == vessel) & (cells["law"] == law)
@@ -636,42 +644,50 @@ def map_figure(result: MapResult, spec: MapSpec, law: str) -> Any:
         lo = grid(part, "success_ci_low", spec.speeds, spec.values)
         hi = grid(part, "success_ci_high", spec.speeds, spec.values)
         score = grid(part, "score_mean", spec.speeds, spec.values)
+        error = grid(part, "final_distance_error_median_m", spec.speeds, spec.values) / grid(
+            part, "band_m", spec.speeds, spec.values
+        )
         top = float(part["top_speed_mps"].iloc[0]) if len(part) else math.nan
         ring = float(part["ring_radius_m"].iloc[0]) if len(part) else math.nan
-        for col, (data, what) in enumerate(((rate, "success rate"), (score, "mean score"))):
+        panels = (
+            (rate, "success rate", "%"),
+            (score, f"mean score (last {SCORE_WINDOW_S:g} s in band)", "%"),
+            (error, "median final max |e_l| / band", "bands"),
+        )
+        for col, (data, what, unit) in enumerate(panels):
             ax = axes[row, col]
-            image = ax.imshow(
-                100 * data, origin="lower", cmap="viridis", vmin=0.0, vmax=100.0, aspect="auto"
-            )
+            if unit == "%":
+                image = ax.imshow(100 * data, origin="lower", cmap="viridis", vmin=0.0,
+                                  vmax=100.0, aspect="auto")  # fmt: skip
+            else:
+                shown = np.clip(data, *ERROR_RANGE)
+                image = ax.imshow(shown, origin="lower", cmap="magma_r", aspect="auto",
+                                  norm=LogNorm(*ERROR_RANGE))  # fmt: skip
             for j in range(len(spec.values)):
                 for i in range(len(spec.speeds)):
                     v = data[j, i]
                     if col == 0:
                         text = f"{_pct(v)} %\n[{_pct(lo[j, i])}, {_pct(hi[j, i])}]"
-                    else:
+                        dark = np.isfinite(v) and v < 0.6
+                    elif col == 1:
                         text = f"{_pct(v)} %"
-                    dark = np.isfinite(v) and v < 0.6
-                    ax.text(
-                        i,
-                        j,
-                        text,
-                        ha="center",
-                        va="center",
-                        fontsize=7,
-                        color="white" if dark else "black",
-                    )
+                        dark = np.isfinite(v) and v < 0.6
+                    else:
+                        text = "–" if not np.isfinite(v) else f"{v:.2g}"
+                        dark = np.isfinite(v) and v > 1.0
+                    ax.text(i, j, text, ha="center", va="center", fontsize=7,
+                            color="white" if dark else "black")  # fmt: skip
             ax.set_xticks(range(len(spec.speeds)), [f"{s:g}" for s in spec.speeds])
             ax.set_yticks(range(len(spec.values)), [f"{v:g}" for v in spec.values])
             ax.set_xlabel(SPEED_LABEL, fontsize=8)
             ax.set_ylabel(axis.label, fontsize=8)
-            ax.set_title(
-                f"{vessel}: {what}\n(top speed {top:.3g} m/s, l_d = {ring:g} m)", fontsize=9
-            )
-        fig.colorbar(image, ax=axes[row, :].tolist(), label="%", shrink=0.9)
+            ax.set_title(f"{vessel}: {what}\n(top speed {top:.3g} m/s, l_d = {ring:g} m)",
+                         fontsize=9)  # fmt: skip
+            fig.colorbar(image, ax=ax, label=unit, shrink=0.9)
     fig.suptitle(
         f"failure map of law {law}: {spec.axis} against invader speed\n"
         f"({spec.runs} runs per cell, seed {spec.seed}, the same draws in every cell; "
-        f"success: 95 % Wilson interval in brackets; score: last {SCORE_WINDOW_S:g} s in band)",
+        "success: 95 % Wilson interval in brackets)",
         fontsize=9,
     )
     return fig
