@@ -122,3 +122,20 @@ def test_a_polar_animation_is_twice_as_wide_in_its_size_estimate(monkeypatch):
     monkeypatch.undo()
     with pytest.raises(ConfigError, match="4000x2000"):
         animation.check_animation_size(10**6, size=2000, suffix=".gif", width=4000)
+
+
+def test_cli_animate_polar_writes_frames_twice_as_wide(run, tmp_path, capsys):
+    from PIL import Image
+
+    from usvhunt.cli import main
+    from usvhunt.scenario import scenario_to_toml
+
+    path = tmp_path / "short.toml"
+    path.write_text(scenario_to_toml(run.scenario))
+    out = tmp_path / "polar.gif"
+    argv = ["animate", str(path), "--out", str(out), "--fps", "1", "--speed", "10",
+            "--size", "160", "--polar", "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    assert "wrote" in capsys.readouterr().out
+    with Image.open(out) as gif:
+        assert gif.size == (320, 160) and gif.n_frames == 3
