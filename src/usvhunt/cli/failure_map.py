@@ -26,8 +26,9 @@ Outputs, written into ``--out`` whole or not at all (:func:`usvhunt.output.atomi
 ``cells.parquet`` and ``cells.csv`` (one row per grid cell: :data:`CELL_COLUMNS`),
 ``runs.parquet`` (one row per run, the sweep table's columns plus the cell's), ``maps.md``
 (the maps as tables), ``map.json`` (what ran) and one figure per axis and law,
-``map-AXIS-LAW.png``: success and score heat maps, one row of panels per hull, on one
-fixed 0–100 % colour scale.
+``map-AXIS-LAW.png`` (:func:`map_figure`): one row of heat maps per hull, success rate and
+score on one fixed 0–100 % colour scale, and the median final error in settling bands.
+docs/failure-maps.md shows the maps of the built-in laws and what they say.
 """
 
 from __future__ import annotations
