@@ -185,7 +185,7 @@ def test_a_map_refuses_options_that_do_not_apply_and_a_used_directory(tmp_path, 
         (["--workers", "2"], "--workers"),
         (["--noises", "0", "1"], "--noises"),
         (["--distances", "1", "0.5"], "distance"),
-        (["--speeds", "0"], "--speeds"),
+        (["--speeds", "0"], "speeds[0]"),
     ]
     for extra, field in cases:
         try:

@@ -714,8 +714,6 @@ def map_figures(result: MapResult, out: str | Path) -> list[Path]:
 
 def add_arguments(p: Any) -> None:
     """The failure-map options of ``usvhunt benchmark`` (``--map`` selects the mode)."""
-    from . import _positive_float
-
     p.add_argument(
         "--map",
         nargs="+",
@@ -729,7 +727,7 @@ def add_arguments(p: Any) -> None:
     p.add_argument(
         "--speeds",
         nargs="+",
-        type=_positive_float,
+        type=float,
         metavar="RATIO",
         help="with --map: invader speeds / top speed (default: "
         + " ".join(f"{s:g}" for s in DEFAULT_SPEEDS)
