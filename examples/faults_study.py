@@ -1,4 +1,4 @@
-"""Measure what each fault does to each built-in hunting law (the numbers of docs/real-world.md).
+"""What each fault does to each built-in hunting law (docs/beyond.md, section 12).
 
 Usage::
 
