@@ -26,6 +26,7 @@ import math
 
 from .. import _jit
 from ..control.autopilot import AutopilotOptions, make_autopilot, pid_track
+from ..control.residual import apply_residual
 from ..geometry.planar import wrap_angle
 from ..geometry.trig import atan2, sincos
 from ..layout import LIMITS
@@ -70,7 +71,22 @@ def _force_control(options: AutopilotOptions):
     return _jit.part(control, key="forces", inline=True)
 
 
-_CONTROLS = {"law": _law_control, "references": _reference_control, "forces": _force_control}
+def _residual_control(options: AutopilotOptions):
+    """The law's inner loop with ``inputs = (δu, δψ)`` added to its desired speed and course."""
+    autopilot = make_autopilot(options)
+
+    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i):
+        vdx, vdy, adx, ady = apply_residual(vdx, vdy, adx, ady, inputs[i, 0], inputs[i, 1])
+        return autopilot(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal)
+
+    key = f"residual-{options.kind}-{options.surge_reference}-{options.derivative}"
+    return _jit.part(control, key=key, inline=True)
+
+
+_CONTROLS = {
+    "law": _law_control, "references": _reference_control, "forces": _force_control,
+    "residual": _residual_control,
+}  # fmt: skip
 
 
 def make_drive(config: KernelConfig):

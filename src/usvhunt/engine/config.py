@@ -20,7 +20,7 @@ from ..errors import ConfigError, check_choice, check_instance
 from ..parts import HuntingLaw, InvaderMotion, Option, VesselModel, check_compiles, resolve
 
 HunterModel = Literal["dynamic", "kinematic"]
-Control = Literal["law", "forces", "references"]
+Control = Literal["law", "forces", "references", "residual"]
 
 
 def _option_parts() -> dict[str, dict[str, Option]]:
@@ -44,7 +44,9 @@ class KernelConfig:
     (ideal velocity tracking: ṗ_i = V_id, the setting of Theorem 1).
     ``control``: ``"law"`` (the hunting law drives the autopilot), or an external controller
     through the ``inputs`` array: ``"forces"`` (inputs are τ1 [N], τ3 [N·m]) or
-    ``"references"`` (inputs are the surge [m/s] and heading [rad] references of the PID).
+    ``"references"`` (inputs are the surge [m/s] and heading [rad] references of the PID),
+    or ``"residual"`` (the law drives the autopilot with the inputs added to its desired
+    speed [m/s] and course [rad], :mod:`usvhunt.control.residual`).
     The hunting errors are computed and recorded in every case.
     ``law``, ``vessel``, ``invader``: parts (:mod:`usvhunt.parts`) or their names
     (built-in short names such as ``"paper"``, ``"harmonic"``, ``"evasive"``, or

@@ -36,12 +36,22 @@ from __future__ import annotations
 import gymnasium
 
 from .baseline import PaperController
-from .core import OBS_NAMES, BatchCore, EnvOptions, EpisodeError, HuntingCore, RewardWeights
+from .core import (
+    OBS_NAMES,
+    BatchCore,
+    EnvOptions,
+    EpisodeError,
+    HuntingCore,
+    RewardWeights,
+    TeamReward,
+)
 from .gym_env import HuntingEnv, HuntingSharedVectorEnv, HuntingVectorEnv
 from .parallel import HuntingParallelEnv
 
-#: The Gymnasium id of :class:`HuntingEnv`.
+#: The Gymnasium id of :class:`HuntingEnv` with the first observations and reward.
 ENV_ID = "usvhunt/Hunting-v0"
+#: The Gymnasium id of the task aligned with the settling criterion (EnvOptions.v1).
+ENV_ID_V1 = "usvhunt/Hunting-v1"
 
 if ENV_ID not in gymnasium.registry:
     gymnasium.register(
@@ -49,9 +59,16 @@ if ENV_ID not in gymnasium.registry:
         entry_point="usvhunt.envs.gym_env:HuntingEnv",
         vector_entry_point="usvhunt.envs.gym_env:HuntingVectorEnv",
     )
+if ENV_ID_V1 not in gymnasium.registry:
+    gymnasium.register(
+        id=ENV_ID_V1,
+        entry_point="usvhunt.envs.gym_env:make_v1",
+        vector_entry_point="usvhunt.envs.gym_env:make_vec_v1",
+    )
 
 __all__ = [
     "ENV_ID",
+    "ENV_ID_V1",
     "OBS_NAMES",
     "BatchCore",
     "EnvOptions",
@@ -63,4 +80,5 @@ __all__ = [
     "HuntingVectorEnv",
     "PaperController",
     "RewardWeights",
+    "TeamReward",
 ]

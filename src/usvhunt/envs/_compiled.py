@@ -7,7 +7,10 @@ loops over its (B, N, ...) arrays (no Python loop over sub-environments in the s
 - :func:`apply_actions` scales the actions (B, N, 2) into the kernel's ``inputs``;
 - :func:`restart` puts finished sub-environments back at a start (the autoreset);
 - :func:`evaluate` copies each sub-environment's newest recorded sample and computes the
-  observations and rewards defined in the docstring of :mod:`usvhunt.envs.core`.
+  observations and rewards defined in the docstring of :mod:`usvhunt.envs.core`
+  (``usvhunt/Hunting-v0``); :func:`evaluate_v1` those of ``usvhunt/Hunting-v1``: the
+  policy features of :mod:`usvhunt.laws.learned` (the very function the learned law
+  calls in the kernel) and the team reward.
 
 They evaluate the same operations in the same order as the numpy expressions that define
 them (``np.hypot``, ``np.arctan2``, ``np.cos``/``np.sin`` of libm, ``x**2`` as ``x*x``, the
@@ -23,6 +26,7 @@ import numpy as np
 
 from .. import _jit
 from ..geometry.planar import TWO_PI
+from ..laws.learned import FEATURE_HIGH, policy_features
 
 
 def _apply_actions(actions, inputs, last_hunters, stepping, forces, scale0, scale1):
@@ -217,6 +221,92 @@ def _evaluate(
                 rewards[b, i] = 0.0
 
 
+@_jit.part(inline=True)
+def _team_reward_row(b, last_s, acts, prev, dt, failed, weights, scales, out):
+    """Row b's team reward of a step of ``dt`` seconds (formula in :mod:`.core`), to ``out[b, :]``.
+
+    ``weights`` (w_err, w_bonus, w_effort, w_rate, penalty, error_cap); ``scales`` (band_l
+    [m], band_α [rad], τ1_max [N], τ3_max [N·m]); ``acts``/``prev`` (B, N, 2) this step's and
+    the previous step's clipped actions. Non-finite signals count as far outside the band.
+    """
+    w_err, w_bonus, w_eff, w_rate, penalty, cap = (
+        weights[0], weights[1], weights[2], weights[3], weights[4], weights[5]
+    )  # fmt: skip
+    band_l, band_a, t1, t3 = scales[0], scales[1], scales[2], scales[3]
+    n = last_s.shape[1]
+    worst = 0.0
+    inside = True
+    effort = 0.0
+    rate = 0.0
+    for i in range(n):
+        e_l, e_a = last_s[b, i, 0], last_s[b, i, 1]
+        if not (math.isfinite(e_l) and math.isfinite(e_a)):
+            q = cap
+            inside = False
+        else:
+            q = (e_l / band_l) * (e_l / band_l) + (e_a / band_a) * (e_a / band_a)
+            q = cap if q > cap else q
+            if not (abs(e_l) < band_l and abs(e_a) < band_a):
+                inside = False
+        worst = q if q > worst else worst
+        q1 = _finite_or_zero(last_s[b, i, 5]) / t1
+        q3 = _finite_or_zero(last_s[b, i, 6]) / t3
+        e = q1 * q1 + q3 * q3
+        effort += e if e < 2.0 else 2.0
+        d0, d1 = acts[b, i, 0] - prev[b, i, 0], acts[b, i, 1] - prev[b, i, 1]
+        rate += d0 * d0 + d1 * d1
+    error = math.log1p(worst) / math.log1p(cap)
+    r = dt * (-w_err * error + (w_bonus if inside else 0.0) - w_eff * effort / n)
+    r -= w_rate * rate / n
+    if failed:
+        r -= penalty
+    for i in range(n):
+        out[b, i] = r
+
+
+def _evaluate_v1(
+    source, step, reset, last_h, last_i, last_s, slots, time, speed_scale, obs64, obs32, dt,
+    failed, acts, prev, weights, scales, rewards,
+):  # fmt: skip
+    """As :func:`_evaluate`, with the ``Hunting-v1`` observations and team reward.
+
+    ``slots`` (B, N, 3) each hunter's (l_d, α_d(0), α̇_d); ``time`` (B,) [s] each row's
+    clock at the sample; ``speed_scale`` [m/s]. Observations (B, N, 18): the policy
+    features of :func:`usvhunt.laws.learned.policy_features` (a failed run's NaN sample
+    gives 0), clipped to their bounds; rewards (B, N): the team reward of each row, the
+    same for each hunter (0 for a start).
+    """
+    n = last_h.shape[1]
+    for b in range(source.shape[0]):
+        src = source[b]
+        if src == 0:
+            continue
+        _gather_row(b, src, step, reset, last_h, last_i, last_s)
+        others = last_h[b].T
+        xp, yp, vpx, vpy = last_i[b, 0], last_i[b, 1], last_i[b, 3], last_i[b, 4]
+        for i in range(n):
+            h = last_h[b, i]
+            a_d = slots[b, i, 1] + slots[b, i, 2] * time[b]
+            policy_features(
+                i, h[0], h[1], h[2], h[3], h[4], h[5], xp, yp, vpx, vpy, slots[b, i, 0], a_d,
+                others, speed_scale, obs64[b, i],
+            )  # fmt: skip
+            for k in range(obs64.shape[2]):
+                v = obs64[b, i, k]
+                if v != v:
+                    v = 0.0
+                hi = FEATURE_HIGH[k]
+                v = -hi if v < -hi else (hi if v > hi else v)
+                obs64[b, i, k] = v
+                obs32[b, i, k] = np.float32(v)
+        if src == 1:
+            _team_reward_row(b, last_s, acts, prev, dt[b], failed[b], weights, scales, rewards)
+        else:
+            for i in range(n):
+                rewards[b, i] = 0.0
+
+
 apply_actions = _jit.kernel(_apply_actions, key="envs")
+evaluate_v1 = _jit.kernel(_evaluate_v1, key="envs")
 restart = _jit.kernel(_restart, key="envs")
 evaluate = _jit.kernel(_evaluate, key="envs")

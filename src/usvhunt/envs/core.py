@@ -63,8 +63,9 @@ sub-environments as :class:`BatchCore` describes (``autoreset``).
 
 from __future__ import annotations
 
+import contextlib
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import Literal
 
@@ -75,6 +76,7 @@ from gymnasium.vector import AutoresetMode
 
 from .. import engine
 from ..errors import ConfigError, UsvhuntError, check_integer, check_nonnegative, check_positive
+from ..laws.learned import FEATURE_HIGH, N_FEATURES
 from ..layout import INVADER_RECORD, SIGNALS, STATE, KernelArrays, Records, Span
 from ..scenario import Scenario, get_scenario
 from ..simulation import (
@@ -83,15 +85,16 @@ from ..simulation import (
     SMALL_RECORD_BYTES,
     BatchStepper,
     available_memory,
+    default_threads,
     failure_reason,
     run_kernel,
     scenario_arrays,
     stack_arrays,
-    use_lanes,
 )
 from . import _compiled
 
-ActionMode = Literal["forces", "references"]
+ActionMode = Literal["forces", "references", "residual"]
+ObservationMode = Literal["v0", "v1"]
 
 
 class EpisodeError(ResetNeeded, UsvhuntError):
@@ -144,10 +147,50 @@ class RewardWeights:
 
 
 @dataclass(frozen=True, kw_only=True)
+class TeamReward:
+    """Weights of ``usvhunt/Hunting-v1``'s team reward (see the module docstring).
+
+    ``error`` on the bounded team error (per second), ``bonus`` per second while every
+    hunter is in the settling band, ``effort`` on the mean squared normalised inputs (per
+    second), ``action_rate`` on the mean squared action change (per step),
+    ``failure_penalty`` once when a run fails, ``error_cap`` the largest normalised squared
+    error counted (Q_cap, in band units squared).
+    """
+
+    error: float = 1.0
+    bonus: float = 1.0
+    effort: float = 0.05
+    action_rate: float = 0.1
+    failure_penalty: float = 100.0
+    error_cap: float = 1.0e4
+
+    def __post_init__(self) -> None:
+        for name in ("error", "bonus", "effort", "action_rate", "failure_penalty"):
+            check_nonnegative(f"reward.{name}", getattr(self, name))
+        check_positive("reward.error_cap", self.error_cap)
+
+    def as_array(self) -> np.ndarray:
+        """(error, bonus, effort, action_rate, failure_penalty, error_cap)."""
+        return np.array([self.error, self.bonus, self.effort, self.action_rate,
+                         self.failure_penalty, self.error_cap])  # fmt: skip
+
+
+@dataclass(frozen=True, kw_only=True)
 class EnvOptions:
     """How an environment wraps a scenario.
 
-    ``action``: ``"forces"`` or ``"references"`` (see the module docstring).
+    ``action``: ``"forces"``, ``"references"`` or ``"residual"`` (see the module
+    docstring); ``du_scale`` [m/s] and ``dpsi_scale`` [rad] scale the residual action.
+    ``observation``: ``"v0"`` (17 body-frame numbers per hunter) or ``"v1"`` (the 18
+    policy features of :mod:`usvhunt.laws.learned`). ``reward``: :class:`RewardWeights`
+    (v0's per-hunter cost) or :class:`TeamReward` (v1's team reward).
+    ``gains``: a gain preset applied to the scenario (``"tuned"``, ``"paper"``; None: the
+    scenario's own gains).
+    ``stagger``: K ≥ 1 groups of sub-environments whose first episodes after a ``reset()``
+    are cut at 1, (K − 1)/K, …, 1/K of the scenario's length (truncated), so that the
+    batch sees every phase of an episode at once (K kernel calls per step instead of one).
+    ``start_scale``: (lo, hi): every hunter's start offset from the invader is scaled by a
+    factor drawn uniformly per episode (``(1.0, 1.0)``: the scenario's start distance).
     ``substeps``: RK4 steps of the scenario's ``dt`` per environment step.
     ``tau1_max`` [N], ``tau3_max`` [N·m], ``speed_max`` [m/s]: the action scales (the
     defaults cover the paper's runs: peak τ1 ≈ 18.7 N, τ3 ≈ 0.30 N·m, |u_d| ≤ 1.64 m/s).
@@ -165,18 +208,87 @@ class EnvOptions:
     position_noise: float = 0.0
     heading_noise: float = 0.0
     resample_disturbance: bool = False
-    reward: RewardWeights = field(default_factory=RewardWeights)
+    reward: RewardWeights | TeamReward | None = None
+    observation: ObservationMode = "v0"
+    du_scale: float = 0.5
+    dpsi_scale: float = 0.5
+    gains: str | None = None
+    stagger: int = 1
+    start_scale: tuple[float, float] = (1.0, 1.0)
 
     def __post_init__(self) -> None:
-        if self.action not in ("forces", "references"):
-            raise ConfigError(f"action must be 'forces' or 'references', got {self.action!r}")
+        if self.action not in ("forces", "references", "residual"):
+            raise ConfigError(
+                f"action must be 'forces', 'references' or 'residual', got {self.action!r}"
+            )
+        if self.observation not in ("v0", "v1"):
+            raise ConfigError(f"observation must be 'v0' or 'v1', got {self.observation!r}")
         check_integer("substeps", self.substeps, 1)
-        for name in ("tau1_max", "tau3_max", "speed_max"):
+        check_integer("stagger", self.stagger, 1)
+        for name in ("tau1_max", "tau3_max", "speed_max", "du_scale", "dpsi_scale"):
             check_positive(name, getattr(self, name))
         for name in ("position_noise", "heading_noise"):
             check_nonnegative(name, getattr(self, name))
-        if not isinstance(self.reward, RewardWeights):
-            raise ConfigError(f"reward must be a RewardWeights, got {self.reward!r}")
+        if self.reward is None:
+            default = RewardWeights() if self.observation == "v0" else TeamReward()
+            object.__setattr__(self, "reward", default)
+        want = RewardWeights if self.observation == "v0" else TeamReward
+        if not isinstance(self.reward, want):
+            raise ConfigError(
+                f"reward: observation={self.observation!r} takes a {want.__name__}, got "
+                f"{self.reward!r}"
+            )
+        if self.gains is not None and not isinstance(self.gains, str):
+            raise ConfigError(f"gains must be a preset name or None, got {self.gains!r}")
+        lo_hi = tuple(self.start_scale)
+        if len(lo_hi) != 2 or not 0 < lo_hi[0] <= lo_hi[1]:
+            raise ConfigError(
+                f"start_scale must be (lo, hi) with 0 < lo <= hi, got {self.start_scale!r}"
+            )
+        object.__setattr__(self, "start_scale", (float(lo_hi[0]), float(lo_hi[1])))
+
+    @classmethod
+    def v1(cls, **changes) -> EnvOptions:
+        """The options of ``usvhunt/Hunting-v1``; ``changes`` override them.
+
+        Residual actions on the scenario's law, the v1 observations and team reward, the
+        tuned gains.
+        """
+        base = {"action": "residual", "observation": "v1", "reward": TeamReward(),
+                "gains": "tuned"}  # fmt: skip
+        return cls(**{**base, **changes})
+
+    @property
+    def n_obs(self) -> int:
+        """Observation entries per hunter: 17 (v0) or 18 (v1)."""
+        return N_OBS if self.observation == "v0" else N_FEATURES
+
+    def obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) of one hunter's observation, float32."""
+        if self.observation == "v0":
+            return OBS_LOW, OBS_HIGH
+        high = FEATURE_HIGH.astype(np.float32)
+        return -high, high
+
+
+@contextlib.contextmanager
+def compile_notice():
+    """Say on stderr, once per process, that numba compiles (the CLI's notice).
+
+    numba reports a compilation, never a kernel loaded from its disk cache, so a warm
+    environment stays silent; a cold one says so before its first kernel compiles
+    (tens of seconds on two cores) instead of sitting silent in its first ``reset()``.
+    """
+    from numba.core import event
+
+    from ..cli import _CompileNotice
+
+    listener = _CompileNotice("default").listener()
+    event.register("numba:compile", listener)
+    try:
+        yield
+    finally:
+        event.unregister("numba:compile", listener)
 
 
 def resolve_scenario(scenario: Scenario | str) -> Scenario:
@@ -328,18 +440,22 @@ class BatchCore:
         lanes: bool | None = None,
         start_bank: int | None = None,
     ):
-        self.scenario = sc = resolve_scenario(scenario)
         self.options = opt = EnvOptions() if options is None else options
         if not isinstance(opt, EnvOptions):
             raise ConfigError(f"options must be an EnvOptions, got {opt!r}")
+        sc = resolve_scenario(scenario)
+        if opt.gains is not None:
+            sc = sc.with_gains(opt.gains)
+        self.scenario = sc
         self.batch = b = check_integer("batch", batch, 1)
         if not isinstance(autoreset, AutoresetMode):
             raise ConfigError(f"autoreset must be a gymnasium AutoresetMode, got {autoreset!r}")
         self.autoreset = autoreset
-        self.threads = 1 if threads is None else check_integer(
+        self.threads = default_threads(b) if threads is None else check_integer(
             "threads", threads, 1, numba.config.NUMBA_NUM_THREADS
         )  # fmt: skip
         self.config = replace(sc.kernel_config(), control=opt.action)
+        self.n_obs = opt.n_obs
         self.n_hunters = n = sc.n_hunters
         self.dt_env = opt.substeps * sc.dt
         self.prev, self.next = ring_neighbours(sc.assigned_slots())
@@ -351,29 +467,36 @@ class BatchCore:
         self._base = one
         # The stepper checks the arrays, builds the kernel and holds the buffers; the calls
         # are made here (one per distinct clock, see the class docstring).
+        notice = compile_notice()
+        notice.__enter__()  # left after the entry points' checks (below) have compiled
         stepper = BatchStepper(self.config, stack_arrays([one] * b), dt=sc.dt, tol=self.tol)
         self.stepper = stepper
         self.arrays: KernelArrays = stepper.work
         self.stats: np.ndarray = stepper.stats
         self.status: np.ndarray = stepper.status
         kernel = stepper.kernel
-        lane = use_lanes(kernel, b, b >= LANES_MIN if lanes is None else lanes)
-        parallel = self.threads > 1
-        if lane:
-            entry = kernel.run_lanes_parallel if parallel else kernel.run_lanes_serial
-        else:
-            entry = kernel.run_parallel if parallel else kernel.run_serial
-        self.lanes = lane
+        # The lane kernel from LANES_MIN scenarios on, although KernelConfig.lanes is False
+        # for external controls: its blocks ran the references control faster here
+        # (docs/learning.md, "Speed").
+        entry, self.lanes = stepper.entry(
+            parallel=self.threads > 1, lanes=b >= LANES_MIN if lanes is None else lanes
+        )
         #: RK4 steps each sub-environment has done since its start, (B,) int64.
         self.clock = np.zeros(b, dtype=np.int64)
         #: Whether each sub-environment's episode ended in the last step, (B,) bool.
         self.done = np.zeros(b, dtype=bool)
+        #: The step at which each sub-environment's episode is truncated, (B,) int64: the
+        #: scenario's n_steps, or less for the first episodes after a staggered reset().
+        self.limit = np.full(b, sc.n_steps, dtype=np.int64)
         self.started = False
         # Starts: drawn per sub-environment, start_bank episodes ahead.
         self._rngs: list[np.random.Generator | None] = [None] * b
         dist = one.disturbance.shape[1:]
         self._resample = opt.resample_disturbance and sc.disturbance.active
-        self._random = opt.position_noise > 0 or opt.heading_noise > 0 or self._resample
+        self._scaled = opt.start_scale != (1.0, 1.0)
+        self._random = (
+            opt.position_noise > 0 or opt.heading_noise > 0 or self._resample or self._scaled
+        )
         if start_bank is None:
             per_start = 8 * (n * len(STATE) + (int(np.prod(dist)) if self._resample else 0))
             start_bank = 1 if b == 1 or not self._random else max(
@@ -404,21 +527,22 @@ class BatchCore:
                     self.stats, self.status)  # fmt: skip
         entry.check(self.arrays, Span(0, 0, sc.dt, 0, 1, 0, 1), tol, self._rec_reset, self.stats,
                     self.status)  # fmt: skip
+        notice.__exit__(None, None, None)
         self._run = entry.compiled
         if not kernel.config.builtin:  # a user part's exception named, in every layout
             self._run = partial(run_kernel, kernel, entry.compiled)
         self.last_hunters = np.full((b, n, len(STATE)), np.nan)
         self.last_invader = np.full((b, len(INVADER_RECORD)), np.nan)
         self.last_signals = np.full((b, n, len(SIGNALS)), np.nan)
-        self.obs64 = np.zeros((b, n, N_OBS))
-        self.obs = np.zeros((b, n, N_OBS), dtype=np.float32)
+        self.obs64 = np.zeros((b, n, self.n_obs))
+        self.obs = np.zeros((b, n, self.n_obs), dtype=np.float32)
         self.rewards = np.zeros((b, n))
         self.terminated = np.zeros(b, dtype=bool)
         self.truncated = np.zeros(b, dtype=bool)
         #: Rows restarted by the last step (NEXT_STEP) or reset.
         self.fresh = np.zeros(b, dtype=bool)
         #: SAME_STEP: the final observations (B, N, 17) of the rows in ``final_mask``.
-        self.final_obs = np.zeros((b, n, N_OBS), dtype=np.float32)
+        self.final_obs = np.zeros((b, n, self.n_obs), dtype=np.float32)
         self.final_mask = np.zeros(b, dtype=bool)
         #: SAME_STEP: the time [s] and kernel status (B, 6) the ended episodes ended with.
         self.final_time = np.zeros(b)
@@ -427,12 +551,24 @@ class BatchCore:
         self._high = OBS_HIGH.astype(np.float64)
         self._vel = np.zeros((b, n, 4))
         w = opt.reward
-        self._weights = np.array([w.distance, w.bearing, w.effort, w.failure_penalty])
-        self._scales = np.array([opt.tau1_max, opt.tau3_max, MAX_RANGE])
-        self._forces = opt.action == "forces"
-        self._action_scales = (
-            (opt.tau1_max, opt.tau3_max) if self._forces else (opt.speed_max, math.pi)
-        )
+        self._v1 = opt.observation == "v1"
+        if isinstance(w, TeamReward):
+            self._weights = w.as_array()
+            self._scales = np.array([*self.tol[:2], opt.tau1_max, opt.tau3_max])
+        else:
+            self._weights = np.array([w.distance, w.bearing, w.effort, w.failure_penalty])
+            self._scales = np.array([opt.tau1_max, opt.tau3_max, MAX_RANGE])
+        self._team = isinstance(w, TeamReward)
+        #: This step's and the previous step's clipped actions (B, N, 2) (the team
+        #: reward's action-rate term; 0 at a start).
+        self.actions = np.zeros((b, n, 2))
+        self.prev_actions = np.zeros((b, n, 2))
+        self._forces = opt.action in ("forces", "residual")  # inputs = action x scale
+        self._action_scales = {
+            "forces": (opt.tau1_max, opt.tau3_max),
+            "references": (opt.speed_max, math.pi),
+            "residual": (opt.du_scale, opt.dpsi_scale),
+        }[opt.action]
         self._all = np.ones(b, dtype=bool)
         self._none = np.zeros(b, dtype=bool)
 
@@ -461,8 +597,9 @@ class BatchCore:
         """Draw the next ``start_bank`` starts of sub-environment ``b`` from its generator.
 
         Each start draws what one reset of the single-scenario environment drew, in its
-        order: the disturbance (``resample_disturbance``), then the position noise (N, 2),
-        then the heading noise (N,).
+        order: the disturbance (``resample_disturbance``), the start scale
+        (``start_scale``, one factor), then the position noise (N, 2), then the heading
+        noise (N,).
         """
         rng = self._rngs[b]
         if rng is None:
@@ -472,6 +609,9 @@ class BatchCore:
             h = self._base.hunters[0].copy()
             if self._resample:
                 self._bank_d[b, k] = sc.disturbance.sample(n, rng)
+            if self._scaled:  # the start offsets from the invader, scaled
+                centre = self._base.invader[0, :2]
+                h[:, :2] = centre + (h[:, :2] - centre) * rng.uniform(*opt.start_scale)
             if opt.position_noise > 0:
                 h[:, :2] += rng.uniform(-1.0, 1.0, (n, 2)) * opt.position_noise
             if opt.heading_noise > 0:
@@ -487,6 +627,9 @@ class BatchCore:
             if self._resample:
                 rows = np.flatnonzero(fresh)
                 self.arrays.disturbance[rows] = self._bank_d[rows, self._slot[rows]]
+        self.limit[fresh] = self.scenario.n_steps
+        self.actions[fresh] = 0.0
+        self.prev_actions[fresh] = 0.0
         a, base = self.arrays, self._base
         _compiled.restart(
             fresh, self._bank, self._slot, self._random, base.invader[0], base.law[0],
@@ -528,22 +671,24 @@ class BatchCore:
 
     def _advance(self, stepping: np.ndarray, fresh: np.ndarray) -> None:
         """Step the rows ``stepping`` and evaluate the start of the rows ``fresh``."""
-        dt, sc = self.scenario.dt, self.scenario
-        n_b = np.where(stepping, np.minimum(self.options.substeps, sc.n_steps - self.clock), 0)
+        dt, _sc = self.scenario.dt, self.scenario
+        n_b = np.where(stepping, np.minimum(self.options.substeps, self.limit - self.clock), 0)
         if stepping.any():
             rec = self._rec_step
             rec.hunters[1].fill(np.nan)
             rec.invader[1].fill(np.nan)
             rec.signals[1].fill(np.nan)
-            clocks = self.clock[stepping]
-            c0 = int(clocks[0])
-            if (clocks == c0).all():  # one clock: one call (every row, if all step)
-                groups = [(c0, stepping)]
-            else:
-                groups = [(int(c), stepping & (self.clock == c)) for c in np.unique(clocks)]
-            for c, members in groups:
-                n = int(min(self.options.substeps, sc.n_steps - c))
-                self._call(members, Span(c, n, dt, c, n, c + n, 0), rec)
+            clocks, lengths = self.clock[stepping], n_b[stepping]
+            c0, n0 = int(clocks[0]), int(lengths[0])
+            if (clocks == c0).all() and (lengths == n0).all():  # one call (all rows, if all step)
+                groups = [(c0, n0, stepping)]
+            else:  # one call per distinct (clock, length)
+                pairs = np.unique(np.stack([clocks, lengths]), axis=1)
+                groups = [
+                    (int(c), int(m), stepping & (self.clock == c) & (n_b == m)) for c, m in pairs.T
+                ]
+            for c, m, members in groups:
+                self._call(members, Span(c, m, dt, c, m, c + m, 0), rec)
             self.clock += n_b
         if fresh.any():
             rec = self._rec_reset
@@ -553,14 +698,22 @@ class BatchCore:
             self._call(fresh, Span(0, 0, dt, 0, 1, 0, 1), rec)
         source = np.where(stepping, 1, np.where(fresh, 2, 0))
         failed = stepping & (self.status[:, 0] != engine.OK)
-        _compiled.evaluate(
-            source, self._rec_step, self._rec_reset, self.last_hunters,
-            self.last_invader, self.last_signals, self.prev, self.next, self._low, self._high,
-            self.obs64, self.obs, self._vel, n_b * dt, failed, self._weights, self._scales,
-            self.rewards,
-        )  # fmt: skip
+        if self._v1:
+            _compiled.evaluate_v1(
+                source, self._rec_step, self._rec_reset, self.last_hunters, self.last_invader,
+                self.last_signals, self.arrays.slots, self.clock * dt, self.options.speed_max,
+                self.obs64, self.obs, n_b * dt, failed, self.actions, self.prev_actions,
+                self._weights, self._scales, self.rewards,
+            )  # fmt: skip
+        else:
+            _compiled.evaluate(
+                source, self._rec_step, self._rec_reset, self.last_hunters,
+                self.last_invader, self.last_signals, self.prev, self.next, self._low,
+                self._high, self.obs64, self.obs, self._vel, n_b * dt, failed, self._weights,
+                self._scales, self.rewards,
+            )  # fmt: skip
         self.terminated = failed
-        self.truncated = stepping & ~failed & (self.clock >= sc.n_steps)
+        self.truncated = stepping & ~failed & (self.clock >= self.limit)
         if not self.config.law.builtin:  # NaN errors of a user law would reward 0, silently
             self._check_errors((stepping | fresh) & (self.status[:, 0] == engine.OK))
 
@@ -602,7 +755,15 @@ class BatchCore:
                 self._rngs[k] = gen
                 self._slot[k] = self._bank.shape[1] if self._random else 0  # draw anew
         self._restart(fresh)
-        self._advance(self._none, fresh)
+        k = self.options.stagger
+        if k > 1 and mask is None:  # cut the first episodes: group g at (K - g)/K
+            n_steps = self.scenario.n_steps
+            self.limit[:] = n_steps - (np.arange(b) % k) * (n_steps // k)
+        if not self.started:
+            with compile_notice():  # the compiled pieces of the step path, first used here
+                self._advance(self._none, fresh)
+        else:
+            self._advance(self._none, fresh)
         self.done[fresh] = False
         self.fresh = fresh
         self.final_mask = self._none
@@ -650,7 +811,10 @@ class BatchCore:
             )
         fresh = done.copy() if done.any() else self._none
         stepping = ~fresh
-        self.set_inputs(actions, stepping)
+        a = self.set_inputs(actions, stepping)
+        if self._team:  # the action-rate term: this step's and the last step's actions
+            self.prev_actions[stepping] = self.actions[stepping]
+            self.actions[stepping] = np.clip(a[stepping], -1.0, 1.0)
         if fresh.any():
             self._restart(fresh)
         self._advance(stepping, fresh)

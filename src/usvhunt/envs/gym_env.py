@@ -16,7 +16,6 @@ from collections.abc import Iterable
 from typing import Any, ClassVar
 
 import gymnasium as gym
-import numba
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -25,12 +24,8 @@ from gymnasium.vector.utils import batch_space
 from ..engine import OK
 from ..errors import ConfigError
 from ..scenario import Scenario
-from ..simulation import LANES_MIN
 from ._render import RENDER_MODES, RenderMixin
 from .core import (
-    N_OBS,
-    OBS_HIGH,
-    OBS_LOW,
     BatchCore,
     EnvOptions,
     HuntingCore,
@@ -56,9 +51,10 @@ class HuntingEnv(RenderMixin, gym.Env):
         render_mode: str | None = None,
     ):
         self._setup(HuntingCore(scenario, options), render_mode)
-        n = self.core.n_hunters
+        n, n_obs = self.core.n_hunters, self.core.core.n_obs
+        low, high = self.core.options.obs_bounds()
         self.observation_space = spaces.Box(
-            np.tile(OBS_LOW, n), np.tile(OBS_HIGH, n), (n * N_OBS,), np.float32
+            np.tile(low, n), np.tile(high, n), (n * n_obs,), np.float32
         )
         self.action_space = spaces.Box(-1.0, 1.0, (n * 2,), np.float32)
 
@@ -91,7 +87,8 @@ class HuntingEnv(RenderMixin, gym.Env):
         if self.render_mode == "human":
             self.render()
         obs = self.core.observations().ravel()
-        return obs, float(rewards.sum()), failed, self.core.done_steps and not failed, info
+        reward = float(rewards.mean() if self.core.core._team else rewards.sum())
+        return obs, reward, failed, self.core.done_steps and not failed, info
 
 
 def _seeds(seed: Any, batch: int) -> list | None:
@@ -136,30 +133,68 @@ def _is_seed_int(value: Any) -> bool:
     return integer
 
 
-class _BatchVectorEnv(VectorEnv):
-    """What both vector forms share: the :class:`BatchCore`, seeding, resets and infos."""
+class HuntingVectorEnv(VectorEnv):
+    """B sub-environments of cooperative hunting stepped by one compiled call (Gymnasium 1.x).
+
+    ``gymnasium.make_vec("usvhunt/Hunting-v0", num_envs=B,
+    vectorization_mode="vector_entry_point", scenario=..., options=...)`` returns one (and
+    ``"usvhunt/Hunting-v1"`` one with :meth:`EnvOptions.v1`). All B are stepped by one
+    compiled kernel call per step (:class:`~usvhunt.envs.core.BatchCore`).
+
+    ``per_hunter`` picks the row layout:
+
+    - False (default): row b is scenario b with one centralised agent, a
+      :class:`HuntingEnv`: observation ``Box((N·n_obs,), float32)``, action
+      ``Box(-1, 1, (N·2,), float32)``, reward the sum of its hunters' rewards (v0) or the
+      team reward (v1);
+    - True: the parameter-sharing form of multi-agent training (one network acting for
+      every hunter, as SuperSuit's PettingZoo-to-vector conversion): ``num_envs`` = B·N
+      rows, row ``b·N + i`` hunter i of scenario b, with the per-hunter spaces of
+      :class:`~usvhunt.envs.HuntingParallelEnv` and its reward. The N rows of a scenario
+      terminate, truncate and restart together; :attr:`batch` is B.
+
+    ``autoreset_mode``: :class:`gymnasium.vector.AutoresetMode` (``metadata
+    ["autoreset_mode"]``), ``NEXT_STEP`` by default: the step after a sub-environment
+    terminated or truncated ignores its action and returns its first observation, reward 0,
+    ``terminated = truncated = False``. ``SAME_STEP``: the ending step already returns the
+    new episode's first observation; the final one is ``infos["final_obs"]`` (and
+    ``infos["final_info"]``). ``DISABLED``: an ended sub-environment must be reset with
+    ``reset(options={"reset_mask": mask})`` (per scenario) before the next step.
+    ``reset(seed=s)`` seeds scenario b with ``s + b``; a list seeds each. With
+    ``per_hunter=False`` the results, infos included, are those of
+    ``gymnasium.vector.SyncVectorEnv`` over B :class:`HuntingEnv` to the bit
+    (``tests/test_vector_env.py``).
+
+    ``threads``: numba threads of the kernel (default: all for B ≥ 128, else 1,
+    :func:`usvhunt.simulation.default_threads`); ``lanes``: see
+    :meth:`usvhunt.simulation.BatchStepper.entry`.
+    """
 
     metadata: ClassVar[dict[str, Any]] = {
         "autoreset_mode": AutoresetMode.NEXT_STEP,
         "render_modes": [],
     }
 
-    def _setup_core(
+    def __init__(
         self,
-        batch: int,
-        scenario: Scenario | str,
-        options: EnvOptions | None,
-        autoreset_mode: AutoresetMode | str,
-        threads: int | None,
-        lanes: bool | None,
-        render_mode: str | None,
+        num_envs: int = 1,
+        scenario: Scenario | str = "paper-constant",
+        options: EnvOptions | None = None,
+        *,
+        per_hunter: bool = False,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        threads: int | None = None,
+        lanes: bool | None = None,
+        render_mode: str | None = None,
         size_name: str = "num_envs",
-    ) -> None:
+    ):
         if render_mode is not None:
             raise ConfigError(
                 f"render_mode: the vector environments do not render (got {render_mode!r}); "
                 "render a HuntingEnv or HuntingParallelEnv"
             )
+        if not isinstance(per_hunter, bool):
+            raise ConfigError(f"per_hunter must be True or False, got {per_hunter!r}")
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError:
@@ -169,17 +204,52 @@ class _BatchVectorEnv(VectorEnv):
             ) from None
         # Refused with its estimate before anything of size B is made (10**9 envs reached
         # 21 GB before failing), named as the caller's argument.
-        check_batch_size(scenario, batch, name=size_name)
-        if threads is None:
-            threads = numba.config.NUMBA_NUM_THREADS if batch >= LANES_MIN else 1
+        check_batch_size(scenario, num_envs, name=size_name)
         self.core = BatchCore(
-            scenario, options, batch=batch, autoreset=mode, threads=threads, lanes=lanes
+            scenario, options, batch=num_envs, autoreset=mode, threads=threads, lanes=lanes
         )
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         self.render_mode = None
+        self.per_hunter = per_hunter
+        core = self.core
+        n, n_obs = core.n_hunters, core.n_obs
+        low, high = core.options.obs_bounds()
+        #: The scenarios B (``num_envs`` is B·N rows with ``per_hunter``).
+        self.batch = num_envs
+        if per_hunter:
+            self.num_envs = num_envs * n
+            self.single_observation_space = spaces.Box(low, high, (n_obs,), np.float32)
+            self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        else:
+            self.num_envs = num_envs
+            self.single_observation_space = spaces.Box(
+                np.tile(low, n), np.tile(high, n), (n * n_obs,), np.float32
+            )
+            self.single_action_space = spaces.Box(-1.0, 1.0, (n * 2,), np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+
+    # -- layout ------------------------------------------------------------------------
+    def _obs(self, obs: np.ndarray) -> np.ndarray:
+        """(B, N, n_obs) as this env's rows, a copy."""
+        return obs.reshape(self.num_envs, -1).copy()
+
+    def _rows(self, per_scenario: np.ndarray) -> np.ndarray:
+        """A (B, ...) array per row: repeated per hunter with ``per_hunter``."""
+        if self.per_hunter:
+            return np.repeat(per_scenario, self.core.n_hunters, axis=0)
+        return per_scenario.copy()
+
+    def _rewards(self, rewards: np.ndarray) -> np.ndarray:
+        """Row rewards from the per-hunter (B, N) ones."""
+        if self.per_hunter:
+            return rewards.ravel().copy()
+        if self.core._team:
+            return rewards.mean(axis=1)  # the same team reward for every hunter
+        return rewards.sum(axis=1)
 
     def _time_failure(self, rows: np.ndarray, *, final: bool = False) -> dict[str, Any]:
-        """``time`` [s] and ``failure`` (None or a sentence) of the rows ``rows``, masked.
+        """``time`` [s] and ``failure`` (None or a sentence) of the scenarios ``rows``, masked.
 
         ``final``: of the episodes that ended in this step (``SAME_STEP``).
         """
@@ -189,9 +259,18 @@ class _BatchVectorEnv(VectorEnv):
         failure = np.full(core.batch, None, dtype=object)
         for b in np.flatnonzero(rows & (status[:, 0] != OK)):  # only rows that failed
             failure[b] = core.failure(int(b), final=final)
-        return {"time": time, "_time": rows.copy(), "failure": failure, "_failure": rows.copy()}
+        info = {"time": time, "_time": rows.copy(), "failure": failure, "_failure": rows.copy()}
+        return {k: self._rows(v) for k, v in info.items()} if self.per_hunter else info
 
-    def _reset_core(self, seed: Any, options: dict[str, Any] | None) -> np.ndarray:
+    # -- the environment ---------------------------------------------------------------
+    def reset(
+        self, *, seed: Any = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start episodes in every scenario (or those of ``options["reset_mask"]``, (B,)).
+
+        Returns the observations of every row, float32, and infos (``time``, ``failure``,
+        masked).
+        """
         seeds = _seeds(seed, self.core.batch)  # checked before anything changes
         if seed is not None and _is_seed_int(seed):
             super().reset(seed=int(seed))  # VectorEnv.np_random, for API symmetry
@@ -204,177 +283,70 @@ class _BatchVectorEnv(VectorEnv):
                     "True entry"
                 )
         self.core.reset(seeds, mask)
-        return self.core.fresh
-
-
-class HuntingVectorEnv(_BatchVectorEnv):
-    """B sub-environments of cooperative hunting, one centralised agent each (Gymnasium 1.x).
-
-    ``gymnasium.make_vec("usvhunt/Hunting-v0", num_envs=B,
-    vectorization_mode="vector_entry_point", scenario=..., options=...)`` returns one.
-    Sub-environment i is a :class:`HuntingEnv`: observation ``Box((N·17,), float32)``,
-    action ``Box(-1, 1, (N·2,), float32)``, reward the sum of its hunters' rewards; the
-    batch spaces have a leading axis B. All B are stepped by one compiled kernel call per
-    step (:class:`~usvhunt.envs.core.BatchCore`).
-
-    ``autoreset_mode``: :class:`gymnasium.vector.AutoresetMode` (``metadata
-    ["autoreset_mode"]``), ``NEXT_STEP`` by default: the step after a sub-environment
-    terminated or truncated ignores its action and returns its first observation, reward 0,
-    ``terminated = truncated = False``. ``SAME_STEP``: the ending step already returns the
-    new episode's first observation; the final one is ``infos["final_obs"]`` (and
-    ``infos["final_info"]``). ``DISABLED``: an ended sub-environment must be reset with
-    ``reset(options={"reset_mask": mask})`` before the next step.
-    ``reset(seed=s)`` seeds sub-environment i with ``s + i``; a list seeds each. The
-    results, infos included, are those of ``gymnasium.vector.SyncVectorEnv`` over B
-    :class:`HuntingEnv` to the bit (``tests/test_vector_env.py``).
-
-    ``threads``: numba threads of the kernel (default: all for B ≥ 128, else 1);
-    ``lanes``: see :meth:`usvhunt.simulation.BatchStepper.advance`.
-    """
-
-    def __init__(
-        self,
-        num_envs: int = 1,
-        scenario: Scenario | str = "paper-constant",
-        options: EnvOptions | None = None,
-        *,
-        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
-        threads: int | None = None,
-        lanes: bool | None = None,
-        render_mode: str | None = None,
-    ):
-        self._setup_core(num_envs, scenario, options, autoreset_mode, threads, lanes, render_mode)
-        self.num_envs = num_envs
-        n = self.core.n_hunters
-        self.single_observation_space = spaces.Box(
-            np.tile(OBS_LOW, n), np.tile(OBS_HIGH, n), (n * N_OBS,), np.float32
-        )
-        self.single_action_space = spaces.Box(-1.0, 1.0, (n * 2,), np.float32)
-        self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.action_space = batch_space(self.single_action_space, num_envs)
-
-    def _flat(self, obs: np.ndarray) -> np.ndarray:
-        return obs.reshape(self.num_envs, -1).copy()
-
-    def reset(
-        self, *, seed: Any = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start episodes in every sub-environment (or those of ``options["reset_mask"]``).
-
-        Returns observations (B, N·17) float32 and infos (``time``, ``failure``, masked).
-        """
-        rows = self._reset_core(seed, options)
-        return self._flat(self.core.obs), self._time_failure(rows)
+        return self._obs(self.core.obs), self._time_failure(self.core.fresh)
 
     def step(self, actions: np.ndarray):
-        """Apply ``actions`` (B, N·2); returns ``(obs, rewards, terminations, truncations, infos)``.
+        """Apply ``actions`` (rows, action); returns obs, rewards, flags and infos.
 
-        ``infos``: ``time`` (B,) [s], ``failure`` (B,) object (None or why the run failed),
-        ``rewards`` (B, N) the per-hunter terms (masked off for rows that restarted), with
-        Gymnasium's ``_key`` masks; with ``SAME_STEP``, ``final_obs`` and ``final_info``.
+        The tuple is ``(obs, rewards, terminations, truncations, infos)``. ``infos``:
+        ``time`` [s], ``failure`` (object: None or why the run failed), and
+        without ``per_hunter`` ``rewards`` (B, N) the per-hunter terms (masked off for rows
+        that restarted), with Gymnasium's ``_key`` masks; with ``SAME_STEP``,
+        ``final_obs`` and ``final_info``.
         """
-        core, b, n = self.core, self.num_envs, self.core.n_hunters
+        core, b, n = self.core, self.core.batch, self.core.n_hunters
         a = real_actions("actions", actions)
-        if a.shape != (b, 2 * n):
-            raise ConfigError(f"actions must have shape ({b}, {2 * n}), got {a.shape}")
+        shape = (self.num_envs, *self.single_action_space.shape)
+        if a.shape != shape:
+            raise ConfigError(f"actions must have shape {shape}, got {a.shape}")
         obs, rewards, terminated, truncated = core.step(a.reshape(b, n, 2))
         stepped = ~core.fresh
         ended = core.final_mask
         infos: dict[str, Any] = {}
         if ended.any():  # SAME_STEP: the last observation and info of the ended episodes
-            final_obs = np.full(b, None, dtype=object)
-            final = core.final_obs.reshape(b, -1)
-            for k in np.flatnonzero(ended):
+            rows = self._rows(ended)
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            final = core.final_obs.reshape(self.num_envs, -1)
+            for k in np.flatnonzero(rows):
                 final_obs[k] = final[k].copy()
             final_info = self._time_failure(ended, final=True)
-            final_info["rewards"] = np.where(ended[:, None], rewards, 0.0)
-            final_info["_rewards"] = ended.copy()
-            infos.update(final_obs=final_obs, _final_obs=ended.copy())
-            infos.update(final_info=final_info, _final_info=ended.copy())
+            if not self.per_hunter:
+                final_info["rewards"] = np.where(ended[:, None], rewards, 0.0)
+                final_info["_rewards"] = ended.copy()
+            infos.update(final_obs=final_obs, _final_obs=rows)
+            infos.update(final_info=final_info, _final_info=rows.copy())
             stepped = ~ended
-        infos.update(self._time_failure(self._all_rows()))
-        if stepped.any():  # (a key only some row has, as Gymnasium's vector infos)
+        infos.update(self._time_failure(np.ones(b, dtype=bool)))
+        if not self.per_hunter and stepped.any():  # (a key only some row has, as Gymnasium's)
             infos["rewards"] = np.where(stepped[:, None], rewards, 0.0)
             infos["_rewards"] = stepped
         return (
-            self._flat(obs), rewards.sum(axis=1), terminated.copy(), truncated.copy(), infos
+            self._obs(obs), self._rewards(rewards), self._rows(terminated),
+            self._rows(truncated), infos,
         )  # fmt: skip
 
-    def _all_rows(self) -> np.ndarray:
-        return np.ones(self.num_envs, dtype=bool)
 
-
-class HuntingSharedVectorEnv(_BatchVectorEnv):
-    """B scenarios seen hunter by hunter: one row per hunter, for a shared (one) policy.
-
-    The parameter-sharing form of multi-agent training (one network acting for every
-    hunter, as with SuperSuit's PettingZoo-to-vector conversion): ``num_envs`` = B·N rows,
-    row ``b·N + i`` being hunter i of scenario b, with the per-hunter spaces of
-    :class:`~usvhunt.envs.HuntingParallelEnv` — observation ``Box((17,), float32)``,
-    action ``Box(-1, 1, (2,), float32)`` — and its per-hunter reward. The N rows of a
-    scenario terminate, truncate and restart together; ``batch`` is B (the scenarios),
-    ``reset(seed=s)`` seeds scenario b with ``s + b``. Autoreset modes, infos (per row) and
-    ``threads`` as for :class:`HuntingVectorEnv`.
-    """
+class HuntingSharedVectorEnv(HuntingVectorEnv):
+    """:class:`HuntingVectorEnv` with ``per_hunter=True``: ``batch`` scenarios, B·N rows."""
 
     def __init__(
         self,
         batch: int = 1,
         scenario: Scenario | str = "paper-constant",
         options: EnvOptions | None = None,
-        *,
-        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
-        threads: int | None = None,
-        lanes: bool | None = None,
-        render_mode: str | None = None,
+        **kwargs: Any,
     ):
-        self._setup_core(
-            batch, scenario, options, autoreset_mode, threads, lanes, render_mode, "batch"
-        )
-        n = self.core.n_hunters
-        self.batch, self.num_envs = batch, batch * n
-        self.single_observation_space = spaces.Box(OBS_LOW, OBS_HIGH, (N_OBS,), np.float32)
-        self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        super().__init__(batch, scenario, options, per_hunter=True, size_name="batch", **kwargs)
 
-    def _rows(self, per_scenario: np.ndarray) -> np.ndarray:
-        return np.repeat(per_scenario, self.core.n_hunters)
 
-    def _infos(self, rows: np.ndarray, *, final: bool = False) -> dict[str, Any]:
-        info = self._time_failure(rows, final=final)
-        return {k: self._rows(v) for k, v in info.items()}
+def make_v1(scenario: Scenario | str = "paper-constant", options: EnvOptions | None = None,
+            **kwargs: Any) -> HuntingEnv:  # fmt: skip
+    """``usvhunt/Hunting-v1``'s entry point: a :class:`HuntingEnv` with v1 options."""
+    return HuntingEnv(scenario, EnvOptions.v1() if options is None else options, **kwargs)
 
-    def reset(
-        self, *, seed: Any = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start episodes; ``options["reset_mask"]`` is per scenario, (B,) bool.
 
-        Returns observations (B·N, 17) float32 and infos per row.
-        """
-        rows = self._reset_core(seed, options)
-        return self.core.obs.reshape(self.num_envs, N_OBS).copy(), self._infos(rows)
-
-    def step(self, actions: np.ndarray):
-        """Apply ``actions`` (B·N, 2); returns per-row obs, rewards, flags and infos."""
-        core, n = self.core, self.core.n_hunters
-        a = real_actions("actions", actions)
-        if a.shape != (self.num_envs, 2):
-            raise ConfigError(f"actions must have shape ({self.num_envs}, 2), got {a.shape}")
-        obs, rewards, terminated, truncated = core.step(a.reshape(self.batch, n, 2))
-        infos = self._infos(np.ones(self.batch, dtype=bool))
-        ended = core.final_mask
-        if ended.any():
-            rows = self._rows(ended)
-            final_obs = np.full(self.num_envs, None, dtype=object)
-            final = core.final_obs.reshape(self.num_envs, N_OBS)
-            for k in np.flatnonzero(rows):
-                final_obs[k] = final[k].copy()
-            # Gymnasium 1.x SAME_STEP: the ended rows' last info beside their last obs
-            final_info = self._infos(ended, final=True)
-            infos.update(final_obs=final_obs, _final_obs=rows)
-            infos.update(final_info=final_info, _final_info=rows.copy())
-        return (
-            obs.reshape(self.num_envs, N_OBS).copy(), rewards.ravel().copy(),
-            self._rows(terminated), self._rows(truncated), infos,
-        )  # fmt: skip
+def make_vec_v1(num_envs: int = 1, scenario: Scenario | str = "paper-constant",
+                options: EnvOptions | None = None, **kwargs: Any) -> HuntingVectorEnv:  # fmt: skip
+    """``usvhunt/Hunting-v1``'s vector entry point: a :class:`HuntingVectorEnv`, v1 options."""
+    opts = EnvOptions.v1() if options is None else options
+    return HuntingVectorEnv(num_envs, scenario, opts, **kwargs)

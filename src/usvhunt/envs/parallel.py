@@ -19,7 +19,7 @@ from pettingzoo import ParallelEnv
 from ..errors import ConfigError
 from ..scenario import Scenario
 from ._render import RENDER_MODES, RenderMixin
-from .core import N_OBS, OBS_HIGH, OBS_LOW, EnvOptions, EpisodeError, HuntingCore, real_actions
+from .core import EnvOptions, EpisodeError, HuntingCore, real_actions
 
 
 class HuntingParallelEnv(RenderMixin, ParallelEnv):
@@ -45,9 +45,13 @@ class HuntingParallelEnv(RenderMixin, ParallelEnv):
         render_mode: str | None = None,
     ):
         self._setup(HuntingCore(scenario, options), render_mode)
+        # PettingZoo versions an environment in its name: v1 observations, v1 task.
+        version = self.core.options.observation
+        self.metadata = {**self.metadata, "name": f"usvhunt_hunting_{version}"}
         self.possible_agents = [f"hunter_{i}" for i in range(self.core.n_hunters)]
         self.agents: list[str] = []
-        self._obs_space = spaces.Box(OBS_LOW, OBS_HIGH, (N_OBS,), np.float32)
+        low, high = self.core.options.obs_bounds()
+        self._obs_space = spaces.Box(low, high, (self.core.core.n_obs,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._np_random, _ = seeding.np_random(None)
 
@@ -123,3 +127,10 @@ class HuntingParallelEnv(RenderMixin, ParallelEnv):
     def state(self) -> np.ndarray:
         """Global state: hunters (N, 8) then the invader record (5,), flattened, float64."""
         return np.concatenate([self.core.hunters.ravel(), self.core.invader])
+
+
+def hunting_v1(
+    scenario: Scenario | str = "paper-constant", options: EnvOptions | None = None, **kwargs: Any
+) -> HuntingParallelEnv:
+    """The ``Hunting-v1`` task as a PettingZoo ``ParallelEnv`` (:meth:`EnvOptions.v1`)."""
+    return HuntingParallelEnv(scenario, EnvOptions.v1() if options is None else options, **kwargs)

@@ -493,6 +493,15 @@ def use_lanes(kernel: Kernel, batch: int, lanes: bool | None) -> bool:
     return kernel.config.lanes and batch >= LANES_MIN
 
 
+def default_threads(batch: int) -> int:
+    """Threads (numba) for ``batch`` scenarios stepped in short calls (envs, steppers).
+
+    All of them from :data:`LANES_MIN` scenarios on, else 1: on a small batch a parallel
+    region costs more than it saves.
+    """
+    return numba.config.NUMBA_NUM_THREADS if batch >= LANES_MIN else 1
+
+
 class BatchStepper:
     """Advance B scenarios in pieces with the one compiled kernel (RL envs, interactive use).
 
@@ -584,6 +593,20 @@ class BatchStepper:
             raise _first_bad("inputs", self.work.inputs, ~np.isfinite(self.work.inputs))
         check_integer("BatchStepper.step", self.step, 0, engine.MAX_STEP)
 
+    def entry(self, *, parallel: bool, lanes: bool | None = None) -> tuple[Any, bool]:
+        """The kernel entry point a call runs: ``(entry, lane)``, the one choice of layout.
+
+        ``lanes`` as for :func:`use_lanes` (None: the lane kernel where the configuration
+        vectorises and the batch has at least :data:`LANES_MIN` scenarios); ``parallel``
+        the entry that spreads scenarios over numba threads. The RL environments' core
+        (:class:`usvhunt.envs.BatchCore`) calls the entry it returns step by step.
+        """
+        k = self.kernel
+        lane = use_lanes(k, self.work.batch, lanes)
+        if lane:
+            return (k.run_lanes_parallel if parallel else k.run_lanes_serial), True
+        return (k.run_parallel if parallel else k.run_serial), False
+
     def advance(
         self,
         n_steps: int,
@@ -626,10 +649,7 @@ class BatchStepper:
         _check_reach(self.kernel.config, w, self.dt, self.step + n_steps)
         _run_size(b, n, n_steps, every, 1, 0)
         k = self.kernel
-        if use_lanes(k, b, lanes):
-            run = k.run_lanes_parallel if parallel else k.run_lanes_serial
-        else:
-            run = k.run_parallel if parallel else k.run_serial
+        run, _ = self.entry(parallel=parallel, lanes=lanes)
         start = self.step
         time = (start + record_steps(n_steps, every)) * self.dt
         r = time.size
