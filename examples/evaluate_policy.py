@@ -1,233 +1,206 @@
-"""Evaluate a trained PPO policy and the paper's law on the same 100 seeded starts.
+"""A learned policy against the analytic laws, run as laws, paired on the same seeded starts.
 
-Three controllers act in the ``"references"`` mode of
-:class:`usvhunt.envs.HuntingSharedVectorEnv` on each of the paper's built-in scenarios
-(``paper-constant``, ``paper-sinusoidal``, ``paper-disturbed``), from the same random starts
-(the training options, read from ``run.json`` next to the policy: hunters displaced
-uniformly by up to 2 m in x and y, headings uniform), start b drawn from child b of
-``numpy.random.SeedSequence(--seed)`` for every controller:
+Every controller is a hunting law part run by the compiled kernel (``usvhunt.simulate``'s
+closed loop): the paper's law (``paper``, tuned gains), the other analytic laws given with
+``--laws``, and the learned residual policy (``learned``, :mod:`usvhunt.laws.learned`,
+the policy file given). For each scenario, ``--runs`` starts are drawn as the training
+environment draws them (``examples/train_ppo.py``'s ``env_options``: hunters displaced by
+up to ±2 m, headings uniform, start distance scaled by 0.6–1.6, the disturbance redrawn),
+start b from child b of ``numpy.random.SeedSequence(--seed)`` — a seed that no training
+run used — and every controller runs from the same starts (common random numbers).
 
-- ``ppo``: the saved policy (deterministic action: the Gaussian's mean), the autopilot with
-  the gain preset it was trained with (``run.json`` next to the policy);
-- ``law-paper``: :class:`usvhunt.envs.PaperController` (law (13)/(17)), printed PID gains
-  (``usvhunt.control.autopilot.GAIN_PRESETS["paper"]``);
-- ``law-tuned``: the same law with the ``tuned`` preset.
+Measures per run (``usvhunt.simulation.metrics.metrics_of_run``, the ``metrics.json`` of
+``usvhunt run``): settled (the scenario's criterion), settling time [s], final distance and
+bearing errors (max over hunters), control effort ∫(τ1² + τ3²)dt per hunter [N²·s]. The
+learned policy is compared with each law by ``usvhunt.analysis``: the exact McNemar test on
+success, the Wilcoxon signed-rank test and the Hodges–Lehmann shift (95 % interval) on
+settling time (pairs where both settled), final errors and effort.
 
-Per start, sampled at every environment step (Δt = 0.1 s):
+Writes ``evaluation.json`` (every table) and ``evaluation.md`` (the tables of
+docs/learning.md) to ``--out``. Usage::
 
-- settled: the scenario's criterion (max_i |e_l,i| < 0.1 m and max_i |e_α,i| < 0.05 rad,
-  :class:`usvhunt.scenario.Settling`) holds from some time to the end for at least its
-  ``hold`` (10 s), as :func:`usvhunt.simulation.metrics.settling_time` but on the env-step grid;
-- final errors: max_i |e_l,i| [m] and max_i |e_α,i| [rad] at t_final;
-- control effort: mean over hunters of Σ_k (τ1² + τ3²) Δt [N²·s], τ1, τ3 the kernel's
-  inputs at the end of each env step (a rectangle rule on the 0.1 s grid, coarser than
-  :func:`usvhunt.simulation.metrics.control_effort`'s trapezoid on dt, the same for all three);
-- minimum separation: the smallest distance between two hunters [m];
-- failed: the run terminated (runaway or a hunter on the invader);
-- return: the episode return per hunter under the training reward (``envs/core.py``).
-
-Usage::
-
-    python examples/evaluate_policy.py runs/ppo/policy.zip --out docs/figures/learning
+    python examples/evaluate_policy.py src/usvhunt/laws/policies/residual-ppo.npz --out DIR
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
-from dataclasses import replace
+import time
 from pathlib import Path
 
 import numpy as np
 
-from usvhunt.control.autopilot import GAIN_PRESETS
-from usvhunt.envs import EnvOptions, HuntingSharedVectorEnv, PaperController
-from usvhunt.envs.core import HuntingCore
-from usvhunt.layout import SIGNALS, STATE
-from usvhunt.scenario import BUILTINS_PAPER, get_scenario
+from usvhunt.analysis import mcnemar, signed_rank
+from usvhunt.envs.core import BatchCore
+from usvhunt.laws.learned import LearnedLawParams
+from usvhunt.parts import Choice
+from usvhunt.scenario import get_scenario
+from usvhunt.simulation import run_batch, scenario_arrays, stack_arrays
+from usvhunt.simulation.metrics import metrics_of_run
 
-CONTROLLERS = ("ppo", "law-paper", "law-tuned")
-COLORS = {"ppo": "tab:green", "law-paper": "tab:red", "law-tuned": "tab:blue"}
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from train_ppo import env_options
+
+#: The scenarios: the paper's three, then families where the paper's law lags.
+SCENARIOS = ("paper-constant", "paper-sinusoidal", "paper-disturbed", "current",
+             "noisy-sensing", "saturated")  # fmt: skip
+#: The evaluation seed (training uses seeds 0, 1, 2, ... with SeedSequence(seed + b)).
+EVAL_SEED = 20261225
 
 
-def rollout(scenario, act, *, starts: int, seed: int, opt: EnvOptions) -> dict[str, np.ndarray]:
-    """Run ``starts`` seeded episodes of ``scenario`` under ``act`` (obs (B·N, 17) → (B·N, 2)).
+def starts(sc, runs: int, seed: int):
+    """The ``runs`` start states (B, N, 8) and disturbances, drawn as the training env does."""
+    core = BatchCore(sc, dataclasses.replace(env_options(), gains=None), batch=runs)
+    core.reset(list(np.random.SeedSequence(seed).spawn(runs)))
+    return core.arrays.hunters.copy(), core.arrays.disturbance.copy()
 
-    Returns per-start arrays (B,): ``settled`` (bool), ``settling_time`` [s] (nan if not),
-    ``final_e_l`` [m], ``final_e_alpha`` [rad], ``effort`` [N²·s], ``min_separation`` [m],
-    ``failed`` (bool), ``return``: the episode return per hunter (the training reward).
-    """
-    env = HuntingSharedVectorEnv(starts, scenario, opt, threads=1)
-    core, n = env.core, env.core.n_hunters
-    obs, _ = env.reset(seed=np.random.SeedSequence(seed))
-    steps = round(scenario.t_final / core.dt_env)
-    i_el, i_ea = SIGNALS.index("e_l"), SIGNALS.index("e_alpha")
-    i_t1, i_t3 = SIGNALS.index("tau1"), SIGNALS.index("tau3")
-    ix, iy = STATE.index("x"), STATE.index("y")
-    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-    inside = np.zeros((steps, starts), dtype=bool)
-    effort = np.zeros(starts)
-    min_sep = np.full(starts, np.inf)
-    failed = np.zeros(starts, dtype=bool)
-    ret = np.zeros(starts)
-    for k in range(steps):
-        obs, rew, term, trunc, _ = env.step(act(obs))
-        ret += np.where(failed, 0.0, rew.reshape(starts, n).mean(axis=1))
-        failed |= term.reshape(starts, n)[:, 0]
-        sig, hun = core.last_signals, core.last_hunters
-        e_l = np.abs(sig[:, :, i_el]).max(axis=1)
-        e_a = np.abs(sig[:, :, i_ea]).max(axis=1)
-        tol = scenario.settling
-        inside[k] = (e_l < tol.distance) & (e_a < tol.bearing) & ~failed
-        effort += np.where(failed, 0.0, (sig[:, :, i_t1] ** 2 + sig[:, :, i_t3] ** 2).mean(1))
-        for i, j in pairs:
-            d = np.hypot(hun[:, i, ix] - hun[:, j, ix], hun[:, i, iy] - hun[:, j, iy])
-            min_sep = np.where(failed, min_sep, np.minimum(min_sep, d))
-        if k == steps - 1:
-            final_l, final_a = e_l, e_a
-            if not trunc.all() and not failed.any():
-                raise RuntimeError("episodes did not end at t_final")
-    # Final interval in which the criterion holds at every step to the end.
-    outside = ~inside
-    last_out = np.where(outside.any(axis=0), steps - 1 - np.argmax(outside[::-1], axis=0), -1)
-    start = last_out + 1  # index of the first step of the final inside interval
-    hold_steps = round(scenario.settling.hold / core.dt_env)
-    settled = (steps - start) >= hold_steps
-    t_settle = np.where(settled, (start + 1) * core.dt_env, np.nan)
+
+def run_law(sc, law: Choice, hunters, disturbance) -> list[dict]:
+    """Every start run with ``law``: one metrics dictionary per run."""
+    sc = dataclasses.replace(sc, law=law)
+    one = scenario_arrays(sc)
+    arrays = stack_arrays([one] * hunters.shape[0])
+    arrays.hunters[:] = hunters
+    arrays.disturbance[:] = disturbance
+    tol = (sc.settling.distance, sc.settling.bearing, sc.settling.hold)
+    out = run_batch(sc.kernel_config(), arrays, dt=sc.dt, n_steps=sc.n_steps,
+                    record_every=None, tol=tol)  # fmt: skip
+    return [
+        metrics_of_run(
+            sc,
+            out.stats[b],
+            out.status[b],
+            out.hunters[-1, b],
+            out.signals[-1, b],
+            out.invader[-1, b],
+        )
+        for b in range(hunters.shape[0])
+    ]
+
+
+def columns(metrics: list[dict]) -> dict[str, np.ndarray]:
+    """The measures of a list of runs as arrays."""
+
+    def get(key):
+        return np.array([np.nan if m[key] is None else m[key] for m in metrics], dtype=float)
+
+    t = get("settling_time_s")
+
+    def worst(key):
+        return np.array([max(np.abs(m[key])) for m in metrics])
+
     return {
-        "settled": settled, "settling_time": t_settle, "final_e_l": final_l,
-        "final_e_alpha": final_a, "effort": effort * core.dt_env,
-        "min_separation": min_sep, "failed": failed, "return": ret,
-    }  # fmt: skip
+        "settled": np.isfinite(t),
+        "settling_time_s": t,
+        "final_distance_error_m": worst("final_distance_error_m"),
+        "final_bearing_error_rad": worst("final_bearing_error_rad"),
+        "control_effort": get("control_effort"),
+    }
 
 
-def law_actor(scenario, opt: EnvOptions):
-    """The paper's law as a batched actor (PaperController applied scenario by scenario)."""
-    law = PaperController(HuntingCore(scenario, opt))
-    n = law.n_hunters
-
-    def act(obs: np.ndarray) -> np.ndarray:
-        o = obs.reshape(-1, n, obs.shape[-1])
-        return np.concatenate([law.act(x) for x in o])
-
-    return act
-
-
-def summarise(r: dict[str, np.ndarray]) -> dict[str, float]:
-    """Settling rate, medians and percentiles over the starts."""
+def summary(c: dict[str, np.ndarray]) -> dict:
+    t = c["settling_time_s"]
     return {
-        "settling_rate": float(r["settled"].mean()),
-        "settling_time_median_s": float(np.nanmedian(r["settling_time"]))
-        if r["settled"].any() else float("nan"),
-        "final_e_l_median_m": float(np.median(r["final_e_l"])),
-        "final_e_l_p90_m": float(np.percentile(r["final_e_l"], 90)),
-        "final_e_alpha_median_rad": float(np.median(r["final_e_alpha"])),
-        "final_e_alpha_p90_rad": float(np.percentile(r["final_e_alpha"], 90)),
-        "effort_median": float(np.median(r["effort"])),
-        "min_separation_min_m": float(np.min(r["min_separation"])),
-        "min_separation_median_m": float(np.median(r["min_separation"])),
-        "failed": int(r["failed"].sum()),
-        "return_median": float(np.median(r["return"])),
-    }  # fmt: skip
+        "settled": float(c["settled"].mean()),
+        "settling_time_median_s": float(np.nanmedian(t)) if np.isfinite(t).any() else None,
+        "final_distance_error_median_m": float(np.median(c["final_distance_error_m"])),
+        "final_bearing_error_median_rad": float(np.median(c["final_bearing_error_rad"])),
+        "control_effort_median": float(np.median(c["control_effort"])),
+    }
+
+
+def paired(ref: dict[str, np.ndarray], cand: dict[str, np.ndarray]) -> dict:
+    out = {"success": mcnemar(ref["settled"], cand["settled"]).as_dict()}
+    for key in ("settling_time_s", "final_distance_error_m", "final_bearing_error_rad",
+                "control_effort"):  # fmt: skip
+        out[key] = signed_rank(ref[key], cand[key]).as_dict()
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("policy", type=Path, help="policy.zip written by train_ppo.py")
-    p.add_argument("--starts", type=int, default=100)
-    p.add_argument("--seed", type=int, default=20261218, help="root of the start seeds")
-    p.add_argument("--scenarios", nargs="+", default=list(BUILTINS_PAPER))
-    p.add_argument("--out", type=Path, default=Path("docs/figures/learning"))
+    p.add_argument("policy", help="a policy file (.npz) of the learned law")
+    p.add_argument("--out", required=True)
+    p.add_argument("--runs", type=int, default=100)
+    p.add_argument("--seed", type=int, default=EVAL_SEED)
+    p.add_argument("--scenarios", default=",".join(SCENARIOS))
+    p.add_argument("--laws", default="paper,standoff,fixed-time,distributed",
+                   help="analytic laws to compare with (the first is the reference)")  # fmt: skip
+    p.add_argument(
+        "--other-laws-on",
+        default="current,noisy-sensing,saturated",
+        help="scenarios on which the laws after the first also run",
+    )
     args = p.parse_args(argv)
-
-    import torch
-    from stable_baselines3 import PPO
-
-    torch.set_num_threads(1)
-    run = json.loads((args.policy.parent / "run.json").read_text())
-    opt, ppo_gains = EnvOptions(**run["env_options"]), run["gains"]
-    model = PPO.load(args.policy, device="cpu")
-
-    def ppo_act(obs: np.ndarray) -> np.ndarray:
-        return model.predict(obs, deterministic=True)[0]
-
-    results: dict[str, dict[str, dict]] = {}
-    raw: dict[str, dict[str, dict]] = {}
-    for name in args.scenarios:
-        base = get_scenario(name)
-        results[name], raw[name] = {}, {}
-        for ctrl in CONTROLLERS:
-            preset = ppo_gains if ctrl == "ppo" else ctrl.removeprefix("law-")
-            sc = replace(base, gains=GAIN_PRESETS[preset])
-            act = ppo_act if ctrl == "ppo" else law_actor(sc, opt)
-            r = rollout(sc, act, starts=args.starts, seed=args.seed, opt=opt)
-            raw[name][ctrl], results[name][ctrl] = r, summarise(r)
-    print(table(results))
-    args.out.mkdir(parents=True, exist_ok=True)
-    meta = {"command": "python examples/evaluate_policy.py " + " ".join(sys.argv[1:]),
-            "starts": args.starts, "seed": args.seed, "ppo_gains": ppo_gains,
-            "env_options": run["env_options"], "results": results}  # fmt: skip
-    (args.out / "evaluation.json").write_text(json.dumps(meta, indent=2))
-    figure(raw, args.out / "evaluation.png")
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    laws = args.laws.split(",")
+    others_on = set(args.other_laws_on.split(","))
+    result: dict = {"policy": str(args.policy), "runs": args.runs, "seed": args.seed,
+                    "scenarios": {}}  # fmt: skip
+    learned = Choice("law", "learned", LearnedLawParams(policy=str(args.policy)))
+    for name in args.scenarios.split(","):
+        sc = get_scenario(name)
+        if sc.gains_preset != "tuned":
+            sc = sc.with_gains("tuned")
+        hunters, disturbance = starts(sc, args.runs, args.seed)
+        cols = {"learned": columns(run_law(sc, learned, hunters, disturbance))}
+        for law in laws if name in others_on else laws[:1]:
+            cols[law] = columns(run_law(sc, Choice("law", law), hunters, disturbance))
+        entry = {"summary": {k: summary(c) for k, c in cols.items()}}
+        others = [law for law in cols if law != "learned"]
+        entry["paired"] = {law: paired(cols[law], cols["learned"]) for law in others}
+        result["scenarios"][name] = entry
+        print(name, json.dumps(entry["summary"]), flush=True)
+    result["wall_s"] = round(time.perf_counter() - t0, 1)
+    (out / "evaluation.json").write_text(json.dumps(result, indent=1) + "\n")
+    (out / "evaluation.md").write_text(markdown(result))
+    print(f"wrote {out} in {result['wall_s']} s")
     return 0
 
 
-def table(results: dict[str, dict[str, dict]]) -> str:
-    """A Markdown table of :func:`summarise` per scenario and controller."""
-    head = (
-        "| scenario | controller | settled | median t_s [s] | final max e_l median / p90 [m] "
-        "| final max e_α median / p90 [rad] | effort median [N²·s] "
-        "| min separation, min / median [m] | failed | return median |"
-    )
-    lines = [head, "|" + " --- |" * 10]
-    for name, by in results.items():
-        for ctrl, s in by.items():
-            lines.append(
-                f"| {name} | {ctrl} | {s['settling_rate']:.0%} | "
-                f"{s['settling_time_median_s']:.1f} | "
-                f"{s['final_e_l_median_m']:.3g} / {s['final_e_l_p90_m']:.3g} | "
-                f"{s['final_e_alpha_median_rad']:.3g} / {s['final_e_alpha_p90_rad']:.3g} | "
-                f"{s['effort_median']:.3g} | "
-                f"{s['min_separation_min_m']:.2f} / {s['min_separation_median_m']:.2f} | "
-                f"{s['failed']} | {s['return_median']:.1f} |"
-            )
-    return "\n".join(lines)
+def _f(v, fmt=".3g"):
+    return "—" if v is None else format(v, fmt)
 
 
-def figure(raw: dict[str, dict[str, dict]], path: Path) -> None:
-    """Settling rate (bars) and the distributions of three metrics (box plots) per scenario."""
-    from usvhunt.viz.plots import new_figure, save_figure
-
-    fig, axes = new_figure(2, 2, figsize=(11.0, 7.5))
-    names = list(raw)
-    width = 0.8 / len(CONTROLLERS)
-    panels = [
-        ("final_e_l", "final max|e_l| [m]", axes[0, 1], True),
-        ("effort", "control effort ∫(τ1²+τ3²)dt [N²·s]", axes[1, 0], True),
-        ("min_separation", "min hunter separation [m]", axes[1, 1], False),
+def markdown(result: dict) -> str:
+    """The tables of docs/learning.md from ``evaluation.json``'s dictionary."""
+    lines = [
+        "| scenario | controller | settled | t_settle median [s] | final max e_l [m] | "
+        "final max e_α [rad] | effort [N²·s] |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for c, ctrl in enumerate(CONTROLLERS):
-        pos = np.arange(len(names)) + (c - 1) * width
-        rates = [raw[n][ctrl]["settled"].mean() * 100 for n in names]
-        axes[0, 0].bar(pos, rates, width, color=COLORS[ctrl], label=ctrl)
-        for key, _, ax, _ in panels:
-            bp = ax.boxplot(
-                [raw[n][ctrl][key] for n in names], positions=pos, widths=width * 0.9,
-                patch_artist=True, showfliers=True,
-            )  # fmt: skip
-            for b in bp["boxes"]:
-                b.set_facecolor(COLORS[ctrl])
-                b.set_alpha(0.6)
-    axes[0, 0].set_ylabel("settled [% of starts]")
-    axes[0, 0].legend(fontsize=8)
-    for _, label, ax, log in panels:
-        ax.set_ylabel(label)
-        if log:
-            ax.set_yscale("log")
-    for ax in axes.ravel():
-        ax.set_xticks(np.arange(len(names)), names, fontsize=8)
-    save_figure(fig, path)
+    for name, entry in result["scenarios"].items():
+        for ctrl, s in entry["summary"].items():
+            lines.append(
+                f"| {name} | {ctrl} | {100 * s['settled']:.0f} % | "
+                f"{_f(s['settling_time_median_s'], '.1f')} | "
+                f"{_f(s['final_distance_error_median_m'])} | "
+                f"{_f(s['final_bearing_error_median_rad'])} | {_f(s['control_effort_median'])} |"
+            )
+    lines += ["", "| scenario | learned against | success: only law / only learned, p (McNemar) | "
+              "Δ t_settle [s] (HL, 95 % CI), p | Δ final e_l [m], p | Δ effort, p |",
+              "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for name, entry in result["scenarios"].items():
+        for law, pr in entry["paired"].items():
+            s, t = pr["success"], pr["settling_time_s"]
+            e, f = pr["final_distance_error_m"], pr["control_effort"]
+
+            def hl(d):
+                if d["shift"] is None:
+                    return "—"
+                return (f"{d['shift']:.3g} ({d['ci_low']:.3g}, {d['ci_high']:.3g}), "
+                        f"p = {d['p_value']:.2g}")  # fmt: skip
+
+            lines.append(
+                f"| {name} | {law} | {s['only_reference']} / {s['only_candidate']}, "
+                f"p = {s['p_value']:.2g} | {hl(t)} | {hl(e)} | {hl(f)} |"
+            )
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

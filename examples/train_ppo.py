@@ -1,26 +1,32 @@
-"""Train one shared PPO policy for every hunter on the batched environment (Stable-Baselines3).
+"""Train a residual PPO policy on ``usvhunt/Hunting-v1`` and export it as a law (Stable-Baselines3).
 
-The policy acts for each hunter from its own 17-number observation (parameter sharing:
-:class:`usvhunt.envs.HuntingSharedVectorEnv`, one row per hunter, through
-:class:`usvhunt.envs.sb3.SB3VecEnv`) in the ``"references"`` action mode: it outputs a surge
-speed reference and a heading change that the scenario's PID autopilot tracks, the same
-interface as the paper's hunting law (:class:`usvhunt.envs.PaperController`). Starts are
-randomised (hunters displaced by up to ``--position-noise`` m in x and y, headings uniform),
-every start drawn from a seed. Writes to ``--out``:
+One policy is shared by every hunter (one row per hunter:
+``HuntingVectorEnv(..., per_hunter=True)``) and acts through the residual action: its two
+numbers move the desired speed and course of the paper's law (tuned gains), so the
+untrained policy — whose last layer starts at zero — *is* the law. It is trained on a mix
+of scenarios at once (one vector environment per scenario, side by side in one batch),
+with staggered first episodes (every phase of an episode in every update), random starts
+(hunters displaced by up to ±2 m, headings uniform, the start distance scaled by 0.6–1.6),
+and the disturbance redrawn per episode, every start drawn from ``--seed``. Observations
+are normalised (``VecNormalize``), and the statistics go with the exported policy.
 
-- ``policy.zip``: the PPO model (``stable_baselines3.PPO.load``);
-- ``curve.csv``: env steps (agent rows), scenario steps, wall time [s], mean and spread of
-  the per-hunter episode return of every batch of episodes that ended;
-- ``curve.png``: mean episode return against env steps;
-- ``run.json``: command, hyperparameters, wall time.
+Writes to ``--out``:
 
-Usage (needs ``pip install torch==2.13.0 stable-baselines3 tqdm rich``)::
+- ``policy.npz``: the policy as a law (``[law] kind = "learned"`` with ``policy =
+  "…/policy.npz"``; :mod:`usvhunt.laws.learned`);
+- ``model.zip`` and ``vecnormalize.pkl``: the SB3 model and its normalisation;
+- ``curve.csv``: one row per rollout: wall time [s], agent steps, episodes that ended,
+  their mean team return, and the fraction of full-length episodes that ended settled
+  (every hunter in the settling band for the final ``hold``), overall and per scenario;
+- ``run.json``: the command, the settings, the wall time and the machine's load.
 
-    python examples/train_ppo.py --timesteps 2400000 --envs 64 --seed 0 --out runs/ppo
+Usage (needs the ``rl`` extra; docs/learning.md)::
 
-PPO as in Schulman et al. 2017 (arXiv:1707.06347), the implementation of Stable-Baselines3
-(Raffin et al. 2021, JMLR 22(268), DLR-RM/stable-baselines3 2.x, ``ppo/ppo.py``); see
-docs/learning.md, section "A trained policy against the paper's law".
+    python examples/train_ppo.py --seed 0 --minutes 9.5 --out runs/ppo-s0
+
+Training stops at ``--minutes`` of wall time (or ``--timesteps``), whichever comes first.
+PPO as in Schulman et al. 2017 (arXiv:1707.06347), Stable-Baselines3's implementation
+(Raffin et al. 2021, JMLR 22(268)).
 """
 
 from __future__ import annotations
@@ -29,150 +35,166 @@ import argparse
 import csv
 import json
 import math
+import os
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from usvhunt.envs import EnvOptions, HuntingSharedVectorEnv
-from usvhunt.scenario import get_scenario
+from usvhunt.envs import EnvOptions, HuntingVectorEnv
 
-#: Half-width of the uniform start displacement of every hunter [m] (x and y).
-POSITION_NOISE = 2.0
-
-
-def env_options(position_noise: float = POSITION_NOISE) -> EnvOptions:
-    """The options of training and evaluation: references, 10 substeps, random starts.
-
-    Headings are uniform over (−π, π] (``heading_noise`` = π rad).
-    """
-    return EnvOptions(
-        action="references", substeps=10, position_noise=position_noise, heading_noise=math.pi
-    )
+#: The scenarios of the training mix (the paper's three and one where the law lags).
+SCENARIOS = ("paper-constant", "paper-sinusoidal", "paper-disturbed", "current")
+#: Residual action scales: speed [m/s] and course [rad] per unit of action.
+DU_SCALE, DPSI_SCALE = 0.3, 0.3
 
 
-def scenario_with_gains(name: str, preset: str | None):
-    """The built-in scenario ``name``, with the autopilot gains ``preset`` if given."""
-    from usvhunt.control.autopilot import GAIN_PRESETS
+def env_options(stagger: int = 4) -> EnvOptions:
+    """The options of training (and of the evaluation's starts): Hunting-v1, random starts."""
+    return EnvOptions.v1(
+        substeps=10, position_noise=2.0, heading_noise=math.pi, start_scale=(0.6, 1.6),
+        resample_disturbance=True, stagger=stagger, du_scale=DU_SCALE, dpsi_scale=DPSI_SCALE,
+    )  # fmt: skip
 
-    sc = get_scenario(name)
-    return sc if preset is None else replace(sc, gains=GAIN_PRESETS[preset])
+
+def parse(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--minutes", type=float, default=9.5, help="wall-time budget")
+    p.add_argument("--timesteps", type=int, default=10**9, help="agent-step budget")
+    p.add_argument("--envs", type=int, default=16, help="scenarios per mix entry")
+    p.add_argument("--scenarios", default=",".join(SCENARIOS))
+    p.add_argument("--n-steps", type=int, default=128, help="rollout length per row")
+    p.add_argument("--batch-size", type=int, default=4096)
+    p.add_argument("--epochs", type=int, default=5)
+    p.add_argument("--lr", type=float, default=3e-4)
+    p.add_argument("--log-std", type=float, default=-2.3, help="initial log σ (σ ≈ 0.1)")
+    p.add_argument("--net", default="64,64", help="hidden layers of actor and critic")
+    p.add_argument("--stagger", type=int, default=4)
+    return p.parse_args(argv)
+
+
+class Curve:
+    """A learning curve against wall time, from the environments' infos (SB3 callback)."""
+
+    def __init__(self, names: list[str], rows: list[int], hunters: int, t_final: float,
+                 hold: float, start: float):  # fmt: skip
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        self.names, self.hunters, self.t_final, self.hold = names, hunters, t_final, hold
+        self.scenario_of_row = np.repeat(np.arange(len(names)), rows)
+        self.returns = np.zeros(sum(rows))
+        self.start = start
+        self.records: list[dict] = []
+        self._ended: list[tuple[int, float, bool]] = []
+        curve = self
+
+        class Callback(BaseCallback):
+            def __init__(self, deadline: float):
+                super().__init__()
+                self.deadline = deadline
+
+            def _on_step(self) -> bool:
+                curve.on_step(self.locals, self.training_env)
+                return time.perf_counter() < self.deadline
+
+            def _on_rollout_end(self) -> None:
+                curve.on_rollout(self.num_timesteps)
+
+        self.Callback = Callback
+
+    def on_step(self, local: dict, venv) -> None:
+        """Add the step's raw rewards to each row's return; note the episodes that ended."""
+        rewards = venv.get_original_reward()
+        self.returns += rewards
+        for k in np.flatnonzero(local["dones"]):
+            info = local["infos"][k]
+            if k % self.hunters == 0:  # one record per scenario (its first hunter's row)
+                full = bool(info.get("episode_time", 0.0) >= self.t_final - 1e-9)
+                band = float(info.get("band_time", 0.0))
+                self._ended.append((int(self.scenario_of_row[k]), self.returns[k],
+                                    full, full and band >= self.hold))  # fmt: skip
+            self.returns[k] = 0.0
+
+    def on_rollout(self, timesteps: int) -> None:
+        """One record of the curve: the episodes that ended since the last one."""
+        rec = {"wall_s": round(time.perf_counter() - self.start, 2), "timesteps": timesteps}
+        ended = self._ended
+        rec["episodes"] = len(ended)
+        rec["mean_return"] = float(np.mean([e[1] for e in ended])) if ended else math.nan
+        full = [e for e in ended if e[2]]
+        rec["settled"] = float(np.mean([e[3] for e in full])) if full else math.nan
+        for s, name in enumerate(self.names):
+            mine = [e for e in full if e[0] == s]
+            rec[f"settled_{name}"] = float(np.mean([e[3] for e in mine])) if mine else math.nan
+        self.records.append(rec)
+        self._ended = []
+        print(json.dumps(rec), flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--timesteps", type=int, default=2_400_000, help="agent env steps (rows)")
-    p.add_argument("--envs", type=int, default=64, help="scenarios B (rows: B x hunters)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, default=Path("runs/ppo"))
-    p.add_argument("--scenario", default="paper-constant")
-    p.add_argument("--gains", default="tuned", help="autopilot gain preset: paper or tuned")
-    p.add_argument("--position-noise", type=float, default=POSITION_NOISE)
-    p.add_argument("--n-steps", type=int, default=128, help="rollout length per row")
-    p.add_argument("--threads", type=int, default=1, help="torch threads")
-    p.add_argument("--no-progress", action="store_true")
-    args = p.parse_args(argv)
-
+    args = parse(argv)
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
 
-    from usvhunt.envs.sb3 import SB3VecEnv
+    from usvhunt.envs.sb3 import SB3ConcatVecEnv, SB3VecEnv, export_policy
+    from usvhunt.scenario import get_scenario
 
-    torch.set_num_threads(args.threads)
-    sc = scenario_with_gains(args.scenario, args.gains)
-    opts = env_options(args.position_noise)
-    base = HuntingSharedVectorEnv(args.envs, sc, opts, autoreset_mode="SameStep", threads=1)
-    rows = base.num_envs
-    # VecMonitor: per-row episode returns (info["episode"]); VecNormalize scales the reward
-    # only (returns reach ~-300 early on), so the saved policy acts on raw observations.
-    venv = VecNormalize(VecMonitor(SB3VecEnv(base)), norm_obs=False, norm_reward=True)
-
-    rollout = args.n_steps * rows
-    hyper = dict(
-        n_steps=args.n_steps,
-        batch_size=min(4096, rollout),
-        n_epochs=5,
-        gamma=0.99,
-        gae_lambda=0.95,
-        learning_rate=3e-4,
-        clip_range=0.2,
-        ent_coef=0.0,
-        policy_kwargs=dict(net_arch=[64, 64], log_std_init=-1.0),
-    )
-    model = PPO("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0, **hyper)
-
-    curve: list[tuple[int, int, float, float, float, int]] = []
+    torch.set_num_threads(1)
     start = time.perf_counter()
-
-    class Curve(BaseCallback):
-        """Mean per-hunter return of the episodes that ended in a step, with the step count."""
-
-        def _on_step(self) -> bool:
-            ret = [i["episode"]["r"] for i in self.locals["infos"] if "episode" in i]
-            if ret:
-                t = self.num_timesteps
-                curve.append(
-                    (t, t // rows, time.perf_counter() - start, float(np.mean(ret)),
-                     float(np.std(ret)), len(ret))
-                )  # fmt: skip
-            return True
-
-    model.learn(args.timesteps, callback=Curve(), progress_bar=not args.no_progress)
-    wall = time.perf_counter() - start
-
-    out = args.out
+    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    model.save(out / "policy.zip")
+    names = args.scenarios.split(",")
+    opts = env_options(args.stagger)
+    parts = []
+    for name in names:
+        env = HuntingVectorEnv(args.envs, name, opts, per_hunter=True,
+                               autoreset_mode="SameStep", threads=1)  # fmt: skip
+        parts.append(SB3VecEnv(env))
+    venv = VecNormalize(SB3ConcatVecEnv(parts), norm_obs=True, norm_reward=True, gamma=0.99)
+    venv.seed(args.seed)
+    sc0 = get_scenario(names[0])
+    hunters = sc0.n_hunters
+    curve = Curve(names, [p.num_envs for p in parts], hunters, sc0.t_final,
+                  sc0.settling.hold, start)  # fmt: skip
+    net = [int(v) for v in args.net.split(",")]
+    model = PPO(
+        "MlpPolicy", venv, n_steps=args.n_steps, batch_size=args.batch_size,
+        n_epochs=args.epochs, learning_rate=args.lr, gamma=0.99, gae_lambda=0.95,
+        clip_range=0.2, ent_coef=0.0, seed=args.seed, device="cpu", verbose=0,
+        policy_kwargs={"net_arch": {"pi": net, "vf": net}, "log_std_init": args.log_std},
+    )  # fmt: skip
+    with torch.no_grad():  # a zero last layer: the untrained policy is the law
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.zero_()
+    setup_s = time.perf_counter() - start
+    deadline = start + 60.0 * args.minutes
+    model.learn(args.timesteps, callback=curve.Callback(deadline), progress_bar=False)
+    wall = time.perf_counter() - start
+    given = sys.argv[1:] if argv is None else argv
+    info = {
+        "command": " ".join(["python examples/train_ppo.py", *given]),
+        "seed": args.seed, "scenarios": names, "timesteps": int(model.num_timesteps),
+        "wall_s": round(wall, 1), "setup_s": round(setup_s, 1),
+    }  # fmt: skip
+    export_policy(model, venv, out / "policy.npz", du_scale=DU_SCALE, dpsi_scale=DPSI_SCALE,
+                  speed_scale=opts.speed_max, info=info)  # fmt: skip
+    model.save(out / "model.zip")
+    venv.save(str(out / "vecnormalize.pkl"))
     with open(out / "curve.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["env_steps", "scenario_steps", "wall_s", "mean_return", "std_return", "n"])
-        w.writerows(curve)
-    meta = {
-        "command": "python " + " ".join(sys.argv if argv is None else ["train_ppo.py", *argv]),
-        "scenario": args.scenario,
-        "gains": args.gains,
-        "envs": args.envs,
-        "rows": rows,
-        "timesteps": int(model.num_timesteps),
-        "seed": args.seed,
-        "position_noise_m": args.position_noise,
-        "env_options": {
-            k: getattr(opts, k) for k in ("action", "substeps", "position_noise", "heading_noise")
-        },
-        "wall_s": wall,
-        "torch_threads": args.threads,
-        "hyperparameters": {k: v for k, v in hyper.items() if k != "policy_kwargs"},
-        "net_arch": [64, 64],
-    }
-    (out / "run.json").write_text(json.dumps(meta, indent=2))
-    plot_curve(curve, out / "curve.png", title=f"PPO, {args.scenario}, {rows} rows")
-    print(f"trained {model.num_timesteps} agent steps in {wall:.0f} s; wrote {out}/policy.zip")
+        fields = list(curve.records[0]) if curve.records else ["wall_s", "timesteps"]
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(curve.records)
+    run = {**info, "args": vars(args), "load_average": os.getloadavg(),
+           "cpus": os.cpu_count(), "torch": torch.__version__,
+           "log_std_final": model.policy.log_std.detach().numpy().tolist()}  # fmt: skip
+    (out / "run.json").write_text(json.dumps(run, indent=2) + "\n")
+    print(f"wrote {out} ({model.num_timesteps} agent steps in {wall:.0f} s)")
     return 0
-
-
-def plot_curve(curve, path: Path, *, title: str) -> None:
-    """Mean (± std) per-hunter episode return against agent env steps, as a PNG."""
-    from usvhunt.viz.plots import new_figure, save_figure
-
-    fig, ax = new_figure(1, 1)
-    ax = np.atleast_1d(ax)[0]
-    if curve:
-        c = np.array(curve)
-        # Returns are costs (<= 0), so the band's upper edge is clipped at 0.
-        upper = np.minimum(c[:, 3] + c[:, 4], 0.0)
-        ax.fill_between(c[:, 0], c[:, 3] - c[:, 4], upper, alpha=0.2, label="± 1 std")
-        ax.plot(c[:, 0], c[:, 3], "o-", label="mean over the episodes that ended")
-        ax.legend(fontsize=8)
-    # Returns span -2e4 (random start-up) to -1e2: a symmetric log axis shows both ends.
-    ax.set_yscale("symlog", linthresh=10.0)
-    ax.set_xlabel("agent env steps (one per hunter and step)")
-    ax.set_ylabel("episode return per hunter")
-    ax.set_title(title)
-    save_figure(fig, path)
 
 
 if __name__ == "__main__":

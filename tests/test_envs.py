@@ -102,8 +102,12 @@ def test_check_env_defaults_in_a_headless_process():
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     caught = json.loads(lines[-2])
-    assert [c for c, _ in caught] == ["UserWarning", "UserWarning"], caught
-    assert all("render_mode='human' shows nothing" in m and "'agg'" in m for _, m in caught)
+    # Gymnasium tells a user of v0 that v1 exists, each time the id is made
+    told = [m for c, m in caught if c == "DeprecationWarning"]
+    assert told and all("Hunting-v0 is out of date" in m and "`v1`" in m for m in told)
+    rendering = [(c, m) for c, m in caught if c != "DeprecationWarning"]
+    assert [c for c, _ in rendering] == ["UserWarning", "UserWarning"], caught
+    assert all("render_mode='human' shows nothing" in m and "'agg'" in m for _, m in rendering)
     assert lines[-1].lower() == "agg"
 
 

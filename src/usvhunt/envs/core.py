@@ -488,6 +488,12 @@ class BatchCore:
         #: The step at which each sub-environment's episode is truncated, (B,) int64: the
         #: scenario's n_steps, or less for the first episodes after a staggered reset().
         self.limit = np.full(b, sc.n_steps, dtype=np.int64)
+        #: How long [s] every hunter of each sub-environment has been in the settling band
+        #: without a break, at the last sample, (B,); ``final_band_time`` of the episodes
+        #: that ended in the last step (SAME_STEP). The run settles when it reaches the
+        #: scenario's hold by the end.
+        self.band_time = np.zeros(b)
+        self.final_band_time = np.zeros(b)
         self.started = False
         # Starts: drawn per sub-environment, start_bank episodes ahead.
         self._rngs: list[np.random.Generator | None] = [None] * b
@@ -628,6 +634,7 @@ class BatchCore:
                 rows = np.flatnonzero(fresh)
                 self.arrays.disturbance[rows] = self._bank_d[rows, self._slot[rows]]
         self.limit[fresh] = self.scenario.n_steps
+        self.band_time[fresh] = 0.0
         self.actions[fresh] = 0.0
         self.prev_actions[fresh] = 0.0
         a, base = self.arrays, self._base
@@ -712,6 +719,11 @@ class BatchCore:
                 self._high, self.obs64, self.obs, self._vel, n_b * dt, failed, self._weights,
                 self._scales, self.rewards,
             )  # fmt: skip
+        s = self.last_signals
+        inside = (np.abs(s[:, :, 0]) < self.tol[0]) & (np.abs(s[:, :, 1]) < self.tol[1])
+        inside = inside.all(axis=1) & ~failed
+        grown = np.where(inside, self.band_time + n_b * dt, 0.0)
+        self.band_time = np.where(stepping, grown, self.band_time)
         self.terminated = failed
         self.truncated = stepping & ~failed & (self.clock >= self.limit)
         if not self.config.law.builtin:  # NaN errors of a user law would reward 0, silently
@@ -826,6 +838,7 @@ class BatchCore:
             self.final_obs[ended] = self.obs[ended]
             self.final_time[ended] = self.time[ended]
             self.final_status[ended] = self.status[ended]
+            self.final_band_time[ended] = self.band_time[ended]
             final_rewards, term, trunc = self.rewards.copy(), self.terminated, self.truncated
             self._restart(ended)
             self._advance(self._none, ended)

@@ -260,6 +260,9 @@ class HuntingVectorEnv(VectorEnv):
         for b in np.flatnonzero(rows & (status[:, 0] != OK)):  # only rows that failed
             failure[b] = core.failure(int(b), final=final)
         info = {"time": time, "_time": rows.copy(), "failure": failure, "_failure": rows.copy()}
+        if core.options.observation == "v1":  # v0's infos stay as they were
+            band = core.final_band_time if final else core.band_time
+            info.update(band_time=np.where(rows, band, 0.0), _band_time=rows.copy())
         return {k: self._rows(v) for k, v in info.items()} if self.per_hunter else info
 
     # -- the environment ---------------------------------------------------------------
@@ -289,7 +292,8 @@ class HuntingVectorEnv(VectorEnv):
         """Apply ``actions`` (rows, action); returns obs, rewards, flags and infos.
 
         The tuple is ``(obs, rewards, terminations, truncations, infos)``. ``infos``:
-        ``time`` [s], ``failure`` (object: None or why the run failed), and
+        ``time`` [s], ``failure`` (object: None or why the run failed), with v1
+        ``band_time`` [s] (how long every hunter has been in the settling band), and
         without ``per_hunter`` ``rewards`` (B, N) the per-hunter terms (masked off for rows
         that restarted), with Gymnasium's ``_key`` masks; with ``SAME_STEP``,
         ``final_obs`` and ``final_info``.
