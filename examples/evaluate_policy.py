@@ -144,9 +144,7 @@ def main(argv: list[str] | None = None) -> int:
                     "scenarios": {}}  # fmt: skip
     learned = Choice("law", "learned", LearnedLawParams(policy=str(args.policy)))
     for name in args.scenarios.split(","):
-        sc = get_scenario(name)
-        if sc.gains_preset != "tuned":
-            sc = sc.with_gains("tuned")
+        sc = get_scenario(name).with_gains("tuned")
         hunters, disturbance = starts(sc, args.runs, args.seed)
         cols = {"learned": columns(run_law(sc, learned, hunters, disturbance))}
         for law in laws if name in others_on else laws[:1]:

@@ -47,7 +47,7 @@ from usvhunt.envs import EnvOptions, HuntingVectorEnv
 #: The scenarios of the training mix (the paper's three and one where the law lags).
 SCENARIOS = ("paper-constant", "paper-sinusoidal", "paper-disturbed", "current")
 #: Residual action scales: speed [m/s] and course [rad] per unit of action.
-DU_SCALE, DPSI_SCALE = 0.3, 0.3
+DU_SCALE, DPSI_SCALE = 0.2, 0.5
 
 
 def env_options(stagger: int = 4) -> EnvOptions:
@@ -69,7 +69,16 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--n-steps", type=int, default=128, help="rollout length per row")
     p.add_argument("--batch-size", type=int, default=4096)
     p.add_argument("--epochs", type=int, default=5)
-    p.add_argument("--lr", type=float, default=3e-4)
+    p.add_argument("--lr", type=float, default=5e-5)
+    p.add_argument("--gamma", type=float, default=0.995, help="discount (horizon 200 steps)")
+    p.add_argument("--gae-lambda", type=float, default=0.98)
+    p.add_argument("--target-kl", type=float, default=0.01, help="stop an update beyond it")
+    p.add_argument(
+        "--critic-warmup",
+        type=int,
+        default=15,
+        help="rollouts that train the critic only (the actor frozen at the law)",
+    )
     p.add_argument("--log-std", type=float, default=-2.3, help="initial log σ (σ ≈ 0.1)")
     p.add_argument("--net", default="64,64", help="hidden layers of actor and critic")
     p.add_argument("--stagger", type=int, default=4)
@@ -87,6 +96,7 @@ class Curve:
         self.scenario_of_row = np.repeat(np.arange(len(names)), rows)
         self.returns = np.zeros(sum(rows))
         self.start = start
+        self.rollouts, self.warmup = 0, 0
         self.records: list[dict] = []
         self._ended: list[tuple[int, float, bool]] = []
         curve = self
@@ -102,8 +112,19 @@ class Curve:
 
             def _on_rollout_end(self) -> None:
                 curve.on_rollout(self.num_timesteps)
+                curve.rollouts += 1
+                if curve.rollouts == curve.warmup:  # the critic has a start: train both
+                    for p in curve.actor_params(self.model):
+                        p.requires_grad_(True)
 
         self.Callback = Callback
+
+    @staticmethod
+    def actor_params(model) -> list:
+        """The parameters of the policy's mean and σ (not the critic's)."""
+        pol = model.policy
+        return [*pol.mlp_extractor.policy_net.parameters(), *pol.action_net.parameters(),
+                pol.log_std]  # fmt: skip
 
     def on_step(self, local: dict, venv) -> None:
         """Add the step's raw rewards to each row's return; note the episodes that ended."""
@@ -154,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         env = HuntingVectorEnv(args.envs, name, opts, per_hunter=True,
                                autoreset_mode="SameStep", threads=1)  # fmt: skip
         parts.append(SB3VecEnv(env))
-    venv = VecNormalize(SB3ConcatVecEnv(parts), norm_obs=True, norm_reward=True, gamma=0.99)
+    venv = VecNormalize(SB3ConcatVecEnv(parts), norm_obs=True, norm_reward=True, gamma=args.gamma)
     venv.seed(args.seed)
     sc0 = get_scenario(names[0])
     hunters = sc0.n_hunters
@@ -163,13 +184,20 @@ def main(argv: list[str] | None = None) -> int:
     net = [int(v) for v in args.net.split(",")]
     model = PPO(
         "MlpPolicy", venv, n_steps=args.n_steps, batch_size=args.batch_size,
-        n_epochs=args.epochs, learning_rate=args.lr, gamma=0.99, gae_lambda=0.95,
-        clip_range=0.2, ent_coef=0.0, seed=args.seed, device="cpu", verbose=0,
+        n_epochs=args.epochs, learning_rate=args.lr, gamma=args.gamma, gae_lambda=args.gae_lambda,
+        clip_range=0.2, ent_coef=0.0, target_kl=args.target_kl, seed=args.seed, device="cpu",
+        verbose=0,
         policy_kwargs={"net_arch": {"pi": net, "vf": net}, "log_std_init": args.log_std},
     )  # fmt: skip
     with torch.no_grad():  # a zero last layer: the untrained policy is the law
         model.policy.action_net.weight.zero_()
         model.policy.action_net.bias.zero_()
+    # The critic learns the law's values first: an untrained critic's advantages would
+    # move the actor away from the law at random.
+    curve.warmup = args.critic_warmup
+    if curve.warmup > 0:
+        for p in curve.actor_params(model):
+            p.requires_grad_(False)
     setup_s = time.perf_counter() - start
     deadline = start + 60.0 * args.minutes
     model.learn(args.timesteps, callback=curve.Callback(deadline), progress_bar=False)

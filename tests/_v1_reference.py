@@ -36,12 +36,18 @@ def features_numpy(h, inv, slots, t, vs):
              u / vs, v / vs, r * l_d / vs]  # fmt: skip
         for j in ((i - 1) % n, (i + 1) % n):
             gap = wrap(alpha_all[j] - alpha_all[i] - 2 * np.pi * (j - i) / n)
-            f += [(l_all[j] - l_d) / l_d, np.sin(gap)]
+            f += [(l_all[j] - l_d) / l_d, np.sin(gap)] if n > 1 else [0.0, 0.0]
         out[i] = np.clip(f, -FEATURE_HIGH, FEATURE_HIGH)
     return out
 
 
-def team_reward_numpy(signals, acts, prev, dt, band, w: TeamReward, scales=(20.0, 0.5)):
+def team_error_numpy(signals, band, w: TeamReward):
+    """The bounded team error log(1 + Q)/log(1 + Q_cap) of one sample."""
+    q = (signals[:, 0] / band[0]) ** 2 + (signals[:, 1] / band[1]) ** 2
+    return math.log1p(np.minimum(q, w.error_cap).max()) / math.log1p(w.error_cap)
+
+
+def team_reward_numpy(signals, acts, prev, dt, band, w: TeamReward, last_error, scales=(20, 0.5)):
     """The team reward of one step, from the module docstring, by hand."""
     q = (signals[:, 0] / band[0]) ** 2 + (signals[:, 1] / band[1]) ** 2
     q = np.minimum(q, w.error_cap)
@@ -51,6 +57,5 @@ def team_reward_numpy(signals, acts, prev, dt, band, w: TeamReward, scales=(20.0
     )
     effort = np.minimum((signals[:, 5] / scales[0]) ** 2 + (signals[:, 6] / scales[1]) ** 2, 2.0)
     rate = ((acts - prev) ** 2).sum(axis=1).mean()
-    return (
-        dt * (-w.error * error + w.bonus * inside - w.effort * effort.mean()) - w.action_rate * rate
-    )
+    per_second = -w.error * error + w.bonus * inside - w.effort * effort.mean()
+    return dt * per_second - w.action_rate * rate + w.progress * (last_error - error)

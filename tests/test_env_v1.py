@@ -27,7 +27,7 @@ from usvhunt.envs import (
 )
 from usvhunt.laws.learned import N_FEATURES
 
-from ._v1_reference import features_numpy, team_reward_numpy, wrap
+from ._v1_reference import features_numpy, team_error_numpy, team_reward_numpy, wrap
 
 V1 = EnvOptions.v1()
 
@@ -90,7 +90,8 @@ def test_observations_are_the_policy_features():
 
 def test_team_reward_hand_computed():
     sc = short(2.0)
-    w = TeamReward(error=1.5, bonus=2.0, effort=0.3, action_rate=0.7, error_cap=400.0)
+    w = TeamReward(error=1.5, bonus=2.0, effort=0.3, action_rate=0.7, error_cap=400.0,
+                   progress=3.0)  # fmt: skip
     opts = EnvOptions.v1(substeps=4, reward=w, position_noise=0.3)
     env = HuntingVectorEnv(2, sc, opts)
     env.reset(seed=1)
@@ -98,14 +99,17 @@ def test_team_reward_hand_computed():
     rng = np.random.default_rng(3)
     prev = np.zeros((2, 3, 2))
     band = (sc.settling.distance, sc.settling.bearing)
+    last = [team_error_numpy(core.last_signals[b], band, w) for b in range(2)]
     for _ in range(5):
         a = rng.uniform(-1.3, 1.3, (2, 6))
         _, rewards, *_ = env.step(a)
         acts = np.clip(a.reshape(2, 3, 2), -1, 1)
         for b in range(2):
-            want = team_reward_numpy(core.last_signals[b], acts[b], prev[b], 4 * sc.dt, band, w)
+            s = core.last_signals[b]
+            want = team_reward_numpy(s, acts[b], prev[b], 4 * sc.dt, band, w, last[b])
             assert rewards[b] == pytest.approx(want, rel=1e-12, abs=1e-15)
             np.testing.assert_allclose(core.rewards[b], want, rtol=1e-12)
+            last[b] = team_error_numpy(s, band, w)
         prev = acts
     # the bonus: hunters placed on their slots are in the band
     np.testing.assert_array_less(0.0, w.bonus)
@@ -113,7 +117,7 @@ def test_team_reward_hand_computed():
 
 def test_bonus_is_paid_in_the_band_only():
     sc = usvhunt.get_scenario("paper-constant").with_gains("tuned")
-    w = TeamReward(error=0.0, effort=0.0, action_rate=0.0, bonus=1.0)
+    w = TeamReward(error=0.0, effort=0.0, action_rate=0.0, bonus=1.0, progress=0.0)
     env = HuntingVectorEnv(1, dataclasses.replace(sc, t_final=80.0), EnvOptions.v1(reward=w))
     env.reset(seed=0)
     paid = []
@@ -129,7 +133,7 @@ def test_bonus_is_paid_in_the_band_only():
 
 
 def test_stagger_cuts_first_episodes_into_phases():
-    sc = short(2.0)  # 40 steps of 0.05 s
+    sc = short(0.4)  # 40 steps of 0.01 s: 8 env steps of 5
     env = HuntingVectorEnv(4, sc, EnvOptions.v1(substeps=5, stagger=4), autoreset_mode="SameStep")
     env.reset(seed=0)
     np.testing.assert_array_equal(env.core.limit, [40, 30, 20, 10])
@@ -146,18 +150,34 @@ def test_stagger_cuts_first_episodes_into_phases():
 
 
 def test_stagger_gives_the_same_episodes_as_unstaggered_rows():
-    """A cut first episode is the start of a full one; the next episode is a full one."""
-    sc = short(1.0)
-    a = HuntingVectorEnv(2, sc, EnvOptions.v1(substeps=5, stagger=2), autoreset_mode="SameStep")
-    b = HuntingVectorEnv(2, sc, EnvOptions.v1(substeps=5), autoreset_mode="SameStep")
-    oa, _ = a.reset(seed=[7, 7])
-    ob, _ = b.reset(seed=[7, 7])
+    """A cut first episode is the start of a full one, and the episodes after it are the
+    same full episodes (the same starts, drawn in turn from the row's seed)."""
+    sc = short(0.4)  # 8 env steps per episode; row 1's first is cut after 4
+    a = HuntingVectorEnv(2, sc, EnvOptions.v1(substeps=5, stagger=2, position_noise=0.5),
+                         autoreset_mode="SameStep")  # fmt: skip
+    b = HuntingVectorEnv(2, sc, EnvOptions.v1(substeps=5, position_noise=0.5),
+                         autoreset_mode="SameStep")  # fmt: skip
+    oa, _ = a.reset(seed=[7, 8])
+    ob, _ = b.reset(seed=[7, 8])
     np.testing.assert_array_equal(oa, ob)
-    for _ in range(2):
-        oa, ra, *_ = a.step(np.zeros((2, 6)))
-        ob, rb, *_ = b.step(np.zeros((2, 6)))
-        np.testing.assert_array_equal(oa[0], ob[0])
-        np.testing.assert_array_equal(ra[0], rb[0])
+    rng = np.random.default_rng(0)
+    ha, hb = [(oa[1], 0.0)], [(ob[1], 0.0)]
+    for _ in range(16):
+        act = rng.uniform(-0.2, 0.2, (2, 6))
+        act[1] = 0.1  # the same actions for row 1 in both, at every step
+        oa, ra, *_ = a.step(act)
+        ob, rb, *_ = b.step(act)
+        np.testing.assert_array_equal(oa[0], ob[0])  # group 0: not cut
+        ha.append((oa[1], ra[1]))
+        hb.append((ob[1], rb[1]))
+    for k in range(1, 4):  # the cut episode: the first half of the full one
+        np.testing.assert_array_equal(ha[k][0], hb[k][0])
+        assert ha[k][1] == hb[k][1]
+    for m in range(9):  # a's second episode (from step 4) is b's second (from step 8)
+        np.testing.assert_array_equal(ha[4 + m][0], hb[8 + m][0])
+        if m:
+            assert ha[4 + m][1] == hb[8 + m][1]
+    assert not np.array_equal(ha[4][0], hb[4][0])
 
 
 def test_start_scale_scales_the_distance_to_the_invader():

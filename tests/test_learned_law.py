@@ -33,7 +33,7 @@ def random_policy(rng, h1=16, h2=12, last=1.0) -> Policy:
     w = (
         (rng.normal(0, 0.5, (h1, N_FEATURES)), rng.normal(0, 0.3, h1)),
         (rng.normal(0, 0.5, (h2, h1)), rng.normal(0, 0.3, h2)),
-        (last * rng.normal(0, 0.8, (2, h2)), last * rng.normal(0, 0.3, 2)),
+        (last * rng.normal(0, 0.25, (2, h2)), last * rng.normal(0, 0.2, 2)),
     )
     mean = rng.normal(0, 0.5, N_FEATURES)
     std = rng.uniform(0.2, 2.0, N_FEATURES)
@@ -150,7 +150,7 @@ def test_exported_sb3_policy_equals_its_deterministic_action(tmp_path):
                 policy_kwargs={"net_arch": {"pi": [16, 16], "vf": [16, 16]}})  # fmt: skip
     model.learn(64)  # moves the weights and the normalisation statistics
     with torch.no_grad():  # a last layer far from zero: actions inside and beyond [-1, 1]
-        model.policy.action_net.weight.normal_(0, 1.0)
+        model.policy.action_net.weight.normal_(0, 0.5)
     pol = load_policy(export_policy(model, venv, tmp_path / "p.npz", du_scale=0.5, dpsi_scale=0.5))
     rng = np.random.default_rng(4)
     raw = (rng.uniform(-1, 1, (300, N_FEATURES)) * FEATURE_HIGH).astype(np.float32)

@@ -63,17 +63,31 @@ def test_ppo_learns_saves_and_reloads_the_same_policy(tmp_path):
     assert not np.allclose(other.predict(obs, deterministic=True)[0], a)
 
 
-def test_train_example_writes_policy_curve_and_run(tmp_path):
+def test_train_example_writes_a_policy_that_runs_as_a_law(tmp_path):
+    """A tiny run of examples/train_ppo.py: its files, and its policy.npz as the learned law."""
+    import dataclasses
+
+    import usvhunt
+    from usvhunt.laws.learned import LearnedLawParams, load_policy
+    from usvhunt.parts import Choice
+
     path = Path(__file__).resolve().parents[1] / "examples" / "train_ppo.py"
     spec = importlib.util.spec_from_file_location("train_ppo", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     out = tmp_path / "run"
-    args = ["--timesteps", "384", "--envs", "2", "--n-steps", "64", "--no-progress"]
+    args = ["--timesteps", "192", "--envs", "1", "--n-steps", "32", "--batch-size", "96",
+            "--scenarios", "paper-constant", "--stagger", "1"]  # fmt: skip
     assert mod.main([*args, "--out", str(out), "--seed", "1"]) == 0
-    for name in ("policy.zip", "curve.csv", "curve.png", "run.json"):
+    for name in ("policy.npz", "model.zip", "vecnormalize.pkl", "curve.csv", "run.json"):
         assert (out / name).stat().st_size > 0
     with open(out / "curve.csv") as f:
-        assert next(csv.reader(f))[:4] == ["env_steps", "scenario_steps", "wall_s", "mean_return"]
-    loaded = sb3.PPO.load(out / "policy.zip", device="cpu")
-    assert loaded.num_timesteps == 384
+        assert next(csv.reader(f))[:4] == ["wall_s", "timesteps", "episodes", "mean_return"]
+    policy = load_policy(out / "policy.npz")
+    assert "train_ppo.py" in policy.info["command"] and policy.info["timesteps"] == 192
+    loaded = sb3.PPO.load(out / "model.zip", device="cpu")
+    assert loaded.num_timesteps == 192
+    law = Choice("law", "learned", LearnedLawParams(policy=str(out / "policy.npz")))
+    sc = usvhunt.get_scenario("paper-constant").with_gains("tuned")
+    res = usvhunt.simulate(dataclasses.replace(sc, law=law, t_final=1.0))
+    assert np.isfinite(res.hunters).all()

@@ -222,23 +222,14 @@ def _evaluate(
 
 
 @_jit.part(inline=True)
-def _team_reward_row(b, last_s, acts, prev, dt, failed, weights, scales, out):
-    """Row b's team reward of a step of ``dt`` seconds (formula in :mod:`.core`), to ``out[b, :]``.
+def _team_error(b, last_s, cap, band_l, band_a):
+    """Row b's bounded team error log(1 + Q)/log(1 + Q_cap) and whether all are in the band.
 
-    ``weights`` (w_err, w_bonus, w_effort, w_rate, penalty, error_cap); ``scales`` (band_l
-    [m], band_α [rad], τ1_max [N], τ3_max [N·m]); ``acts``/``prev`` (B, N, 2) this step's and
-    the previous step's clipped actions. Non-finite signals count as far outside the band.
+    Q = min(Q_cap, max_i (e_l/band_l)² + (e_α/band_α)²); non-finite errors count as Q_cap.
     """
-    w_err, w_bonus, w_eff, w_rate, penalty, cap = (
-        weights[0], weights[1], weights[2], weights[3], weights[4], weights[5]
-    )  # fmt: skip
-    band_l, band_a, t1, t3 = scales[0], scales[1], scales[2], scales[3]
-    n = last_s.shape[1]
     worst = 0.0
     inside = True
-    effort = 0.0
-    rate = 0.0
-    for i in range(n):
+    for i in range(last_s.shape[1]):
         e_l, e_a = last_s[b, i, 0], last_s[b, i, 1]
         if not (math.isfinite(e_l) and math.isfinite(e_a)):
             q = cap
@@ -249,15 +240,38 @@ def _team_reward_row(b, last_s, acts, prev, dt, failed, weights, scales, out):
             if not (abs(e_l) < band_l and abs(e_a) < band_a):
                 inside = False
         worst = q if q > worst else worst
+    return math.log1p(worst) / math.log1p(cap), inside
+
+
+@_jit.part(inline=True)
+def _team_reward_row(b, last_s, acts, prev, dt, failed, weights, scales, last_error, out):
+    """Row b's team reward of a step of ``dt`` seconds (formula in :mod:`.core`), to ``out[b, :]``.
+
+    ``weights`` (w_err, w_bonus, w_effort, w_rate, penalty, error_cap, w_progress);
+    ``scales`` (band_l [m], band_α [rad], τ1_max [N], τ3_max [N·m]); ``acts``/``prev``
+    (B, N, 2) this step's and the previous step's clipped actions; ``last_error`` (B,) the
+    team error at the previous sample, replaced by this one's. Non-finite signals count as
+    far outside the band.
+    """
+    w_err, w_bonus, w_eff, w_rate, penalty, cap, w_prog = (
+        weights[0], weights[1], weights[2], weights[3], weights[4], weights[5], weights[6]
+    )  # fmt: skip
+    band_l, band_a, t1, t3 = scales[0], scales[1], scales[2], scales[3]
+    n = last_s.shape[1]
+    error, inside = _team_error(b, last_s, cap, band_l, band_a)
+    effort = 0.0
+    rate = 0.0
+    for i in range(n):
         q1 = _finite_or_zero(last_s[b, i, 5]) / t1
         q3 = _finite_or_zero(last_s[b, i, 6]) / t3
         e = q1 * q1 + q3 * q3
         effort += e if e < 2.0 else 2.0
         d0, d1 = acts[b, i, 0] - prev[b, i, 0], acts[b, i, 1] - prev[b, i, 1]
         rate += d0 * d0 + d1 * d1
-    error = math.log1p(worst) / math.log1p(cap)
     r = dt * (-w_err * error + (w_bonus if inside else 0.0) - w_eff * effort / n)
     r -= w_rate * rate / n
+    r += w_prog * (last_error[b] - error)
+    last_error[b] = error
     if failed:
         r -= penalty
     for i in range(n):
@@ -266,7 +280,7 @@ def _team_reward_row(b, last_s, acts, prev, dt, failed, weights, scales, out):
 
 def _evaluate_v1(
     source, step, reset, last_h, last_i, last_s, slots, time, speed_scale, obs64, obs32, dt,
-    failed, acts, prev, weights, scales, rewards,
+    failed, acts, prev, weights, scales, last_error, rewards,
 ):  # fmt: skip
     """As :func:`_evaluate`, with the ``Hunting-v1`` observations and team reward.
 
@@ -274,7 +288,8 @@ def _evaluate_v1(
     clock at the sample; ``speed_scale`` [m/s]. Observations (B, N, 18): the policy
     features of :func:`usvhunt.laws.learned.policy_features` (a failed run's NaN sample
     gives 0), clipped to their bounds; rewards (B, N): the team reward of each row, the
-    same for each hunter (0 for a start).
+    same for each hunter (0 for a start); ``last_error`` (B,) each row's team error at its
+    previous sample (the progress term), set at a start.
     """
     n = last_h.shape[1]
     for b in range(source.shape[0]):
@@ -300,8 +315,11 @@ def _evaluate_v1(
                 obs64[b, i, k] = v
                 obs32[b, i, k] = np.float32(v)
         if src == 1:
-            _team_reward_row(b, last_s, acts, prev, dt[b], failed[b], weights, scales, rewards)
+            _team_reward_row(
+                b, last_s, acts, prev, dt[b], failed[b], weights, scales, last_error, rewards
+            )
         else:
+            last_error[b], _ = _team_error(b, last_s, weights[5], scales[0], scales[1])
             for i in range(n):
                 rewards[b, i] = 0.0
 

@@ -150,11 +150,13 @@ class RewardWeights:
 class TeamReward:
     """Weights of ``usvhunt/Hunting-v1``'s team reward (see the module docstring).
 
-    ``error`` on the bounded team error (per second), ``bonus`` per second while every
-    hunter is in the settling band, ``effort`` on the mean squared normalised inputs (per
-    second), ``action_rate`` on the mean squared action change (per step),
-    ``failure_penalty`` once when a run fails, ``error_cap`` the largest normalised squared
-    error counted (Q_cap, in band units squared).
+    ``error`` on the bounded team error (per second), ``progress`` on its decrease over
+    the step (per step: a potential-based shaping term, which rewards an action the moment
+    it brings the worst hunter closer to its slot and leaves the best policy unchanged),
+    ``bonus`` per second while every hunter is in the settling band, ``effort`` on the mean
+    squared normalised inputs (per second), ``action_rate`` on the mean squared action
+    change (per step), ``failure_penalty`` once when a run fails, ``error_cap`` the largest
+    normalised squared error counted (Q_cap, in band units squared).
     """
 
     error: float = 1.0
@@ -163,16 +165,17 @@ class TeamReward:
     action_rate: float = 0.1
     failure_penalty: float = 100.0
     error_cap: float = 1.0e4
+    progress: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("error", "bonus", "effort", "action_rate", "failure_penalty"):
+        for name in ("error", "bonus", "effort", "action_rate", "failure_penalty", "progress"):
             check_nonnegative(f"reward.{name}", getattr(self, name))
         check_positive("reward.error_cap", self.error_cap)
 
     def as_array(self) -> np.ndarray:
-        """(error, bonus, effort, action_rate, failure_penalty, error_cap)."""
+        """(error, bonus, effort, action_rate, failure_penalty, error_cap, progress)."""
         return np.array([self.error, self.bonus, self.effort, self.action_rate,
-                         self.failure_penalty, self.error_cap])  # fmt: skip
+                         self.failure_penalty, self.error_cap, self.progress])  # fmt: skip
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -569,6 +572,7 @@ class BatchCore:
         #: reward's action-rate term; 0 at a start).
         self.actions = np.zeros((b, n, 2))
         self.prev_actions = np.zeros((b, n, 2))
+        self._team_error = np.zeros(b)  # the team error at each row's last sample
         self._forces = opt.action in ("forces", "residual")  # inputs = action x scale
         self._action_scales = {
             "forces": (opt.tau1_max, opt.tau3_max),
@@ -710,7 +714,7 @@ class BatchCore:
                 source, self._rec_step, self._rec_reset, self.last_hunters, self.last_invader,
                 self.last_signals, self.arrays.slots, self.clock * dt, self.options.speed_max,
                 self.obs64, self.obs, n_b * dt, failed, self.actions, self.prev_actions,
-                self._weights, self._scales, self.rewards,
+                self._weights, self._scales, self._team_error, self.rewards,
             )  # fmt: skip
         else:
             _compiled.evaluate(
