@@ -9,6 +9,11 @@ with staggered first episodes (every phase of an episode in every update), rando
 (hunters displaced by up to ±2 m, headings uniform, the start distance scaled by 0.6–1.6),
 and the disturbance redrawn per episode, every start drawn from ``--seed``. Observations
 are normalised (``VecNormalize``), and the statistics go with the exported policy.
+Exploration is generalised state-dependent (gSDE, Raffin et al. 2022): the noise is a
+linear function of the policy's last hidden layer with weights drawn once per rollout, so
+a perturbation persists for a whole rollout (12.8 s), long enough to move the hunting
+errors (the law's time constant is 10 s); independent noise per 0.1 s step is averaged
+away by the dynamics and left PPO's gradient to chance (measured: docs/learning.md).
 
 Writes to ``--out``:
 
@@ -79,7 +84,12 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
         default=15,
         help="rollouts that train the critic only (the actor frozen at the law)",
     )
-    p.add_argument("--log-std", type=float, default=-2.3, help="initial log σ (σ ≈ 0.1)")
+    p.add_argument(
+        "--log-std", type=float, default=-4.0, help="initial log σ of the gSDE exploration weights"
+    )
+    p.add_argument(
+        "--no-sde", action="store_true", help="independent Gaussian noise per step instead of gSDE"
+    )
     p.add_argument("--net", default="64,64", help="hidden layers of actor and critic")
     p.add_argument("--stagger", type=int, default=4)
     return p.parse_args(argv)
@@ -187,6 +197,7 @@ def main(argv: list[str] | None = None) -> int:
         n_epochs=args.epochs, learning_rate=args.lr, gamma=args.gamma, gae_lambda=args.gae_lambda,
         clip_range=0.2, ent_coef=0.0, target_kl=args.target_kl, seed=args.seed, device="cpu",
         verbose=0,
+        use_sde=not args.no_sde, sde_sample_freq=-1,
         policy_kwargs={"net_arch": {"pi": net, "vf": net}, "log_std_init": args.log_std},
     )  # fmt: skip
     with torch.no_grad():  # a zero last layer: the untrained policy is the law
@@ -219,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         w.writerows(curve.records)
     run = {**info, "args": vars(args), "load_average": os.getloadavg(),
            "cpus": os.cpu_count(), "torch": torch.__version__,
-           "log_std_final": model.policy.log_std.detach().numpy().tolist()}  # fmt: skip
+           "log_std_final_mean": float(model.policy.log_std.detach().mean())}  # fmt: skip
     (out / "run.json").write_text(json.dumps(run, indent=2) + "\n")
     print(f"wrote {out} ({model.num_timesteps} agent steps in {wall:.0f} s)")
     return 0

@@ -2,16 +2,17 @@
 
 - :class:`HuntingParallelEnv` — PettingZoo ``ParallelEnv``, one agent per hunter;
 - :class:`HuntingEnv` — Gymnasium ``Env``, one centralised agent, registered as
-  ``"usvhunt/Hunting-v0"`` when this package is imported
-  (``gymnasium.make("usvhunt/Hunting-v0", scenario=..., options=...)``);
+  ``"usvhunt/Hunting-v0"`` and ``"usvhunt/Hunting-v1"`` when this package is imported
+  (``gymnasium.make("usvhunt/Hunting-v1", scenario=..., options=...)``; v1 is the task
+  of :meth:`EnvOptions.v1`: residual actions on the law, the policy features, the team
+  reward);
 - :class:`HuntingVectorEnv` — Gymnasium ``VectorEnv`` of B of those, stepped by one
-  compiled call (``gymnasium.make_vec("usvhunt/Hunting-v0", num_envs=B,
-  vectorization_mode="vector_entry_point")``), autoreset ``NEXT_STEP`` by default;
-- :class:`HuntingSharedVectorEnv` — the same B scenarios with one row per hunter (B·N, 17),
-  for one policy shared by every hunter; :mod:`usvhunt.envs.sb3` adapts either to
-  Stable-Baselines3 (optional);
+  compiled call (``gymnasium.make_vec("usvhunt/Hunting-v1", num_envs=B)``), autoreset
+  ``NEXT_STEP`` by default; ``per_hunter=True`` gives one row per hunter (B·N rows) for one
+  policy shared by every hunter (:class:`HuntingSharedVectorEnv` is that form);
+  :mod:`usvhunt.envs.sb3` adapts it to Stable-Baselines3 (optional);
 - :class:`BatchCore` — the core all of them wrap (:class:`HuntingCore` is one of B = 1);
-- :class:`PaperController` — the paper's controller as a baseline policy.
+- :class:`PaperController` — the paper's controller as a baseline policy (v0 observations).
 
 Every environment steps the same compiled RK4 kernel as :func:`usvhunt.simulate`; spaces,
 action scaling and the reward are documented in :mod:`usvhunt.envs.core`, the batched
