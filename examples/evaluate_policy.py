@@ -67,7 +67,7 @@ def run_law(sc, law: Choice, hunters, disturbance) -> list[dict]:
     arrays.disturbance[:] = disturbance
     tol = (sc.settling.distance, sc.settling.bearing, sc.settling.hold)
     out = run_batch(sc.kernel_config(), arrays, dt=sc.dt, n_steps=sc.n_steps,
-                    record_every=None, tol=tol)  # fmt: skip
+                    record_every=None, tol=tol, parallel=True)  # fmt: skip
     return [
         metrics_of_run(
             sc,

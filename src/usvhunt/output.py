@@ -8,7 +8,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import sys
 import tempfile
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -195,3 +197,74 @@ def _umask() -> int:
     umask = os.umask(0)
     os.umask(umask)
     return umask
+
+
+#: What the compile notice announces [s]: measured with an empty NUMBA_CACHE_DIR on the
+#: 2-core development machine (paper-constant 6-20 s, each further configuration 3-20 s,
+#: depending on load; bench compiles four kernels of one configuration, 20-76 s; vessel
+#: compiles a hull's small force functions for Python calls, ~1 s).
+COMPILE_ESTIMATE = {
+    "bench": "~15-40 s", "vessel": "~1 s", "default": "~8-15 s per kernel configuration",
+}  # fmt: skip
+
+
+class CompileNotice:
+    """Say once per process, on stderr, that numba is compiling (not loading from cache).
+
+    numba fires its ``numba:compile`` event only when a function is compiled, never when
+    a kernel is loaded from the disk cache, so a warm run stays silent and the compiled
+    core never prints anything itself. ``depth`` counts the compilations under way
+    (they nest: a kernel compiles its parts); ``broken`` says that one ended by an
+    exception (a Ctrl-C inside numba), after which the process must not run on.
+    """
+
+    shown = False
+
+    def __init__(self, command: str) -> None:
+        self.command = command
+        self.started: float | None = None
+        self.depth = 0
+        self.broken = False
+
+    def on_end(self, failed: bool = False) -> None:
+        """A compilation ended (``failed``: by an exception)."""
+        self.depth -= 1
+        self.broken = self.broken or failed
+
+    def on_start(self) -> None:
+        """A compilation starts: say so, the first time in this process."""
+        self.depth += 1
+        if self.started is None:
+            self.started = time.perf_counter()
+        if not CompileNotice.shown:
+            CompileNotice.shown = True
+            from .engine import cache_writable
+
+            estimate = COMPILE_ESTIMATE.get(self.command, COMPILE_ESTIMATE["default"])
+            # Set up before any compile starts (a kernel's cache when it is built, a part's
+            # before it compiles): without a writable cache every run compiles.
+            after = (
+                "cached afterwards"
+                if cache_writable()
+                else "not cached: no writable cache directory"
+            )
+            print(
+                f"usvhunt: compiling kernels (first run, {estimate}; {after})...",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def listener(self):
+        """A numba event listener calling :meth:`on_start`."""
+        from numba.core import event
+
+        notice = self
+
+        class Listener(event.Listener):
+            def on_start(self, ev) -> None:
+                notice.on_start()
+
+            def on_end(self, ev) -> None:
+                notice.on_end(ev.is_failed)
+
+        return Listener()

@@ -284,9 +284,9 @@ def compile_notice():
     """
     from numba.core import event
 
-    from ..cli import _CompileNotice
+    from ..output import CompileNotice
 
-    listener = _CompileNotice("default").listener()
+    listener = CompileNotice("default").listener()
     event.register("numba:compile", listener)
     try:
         yield
