@@ -40,6 +40,12 @@ from .gains import Gains, ModelGains, PIDGains  # noqa: F401
 SurgeReference = Literal["u_id", "speed"]
 Derivative = Literal["measurement", "error"]
 AutopilotKind = Literal["pid", "model"]
+Steer = Literal["heading", "course"]
+
+#: Speed [m/s] below which the course autopilot stops trusting the crab angle: β is taken
+#: as atan2(v_g, max(u_g, this)), so that a hunter at rest or backing (u_g ≤ 0) does not
+#: read a crab angle near ±π from a small sway over ground.
+COURSE_MIN_SPEED = 0.05
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -52,6 +58,20 @@ class AutopilotOptions:
     (|V_id|). ``derivative``: ``"measurement"`` (−k_d r, no kick when ψ_id jumps) or
     ``"error"`` (k_d d/dt(desired − actual)); the model-based autopilot always feeds the
     exact reference derivatives forward.
+
+    ``steer``: ``"heading"`` (the paper: the heading ψ follows the direction of V_id and
+    the surge speed through the water its reference) or ``"course"``: the *velocity over
+    ground* follows V_id. The course autopilot (Fossen, *Handbook of Marine Craft
+    Hydrodynamics and Motion Control*, 2nd ed., Wiley 2021, §12.1 and §12.4; Fossen,
+    Pettersen & Galeazzi, "Line-of-sight path following for Dubins paths with adaptive
+    sideslip compensation of drift forces", IEEE TCST 23(2), 2015) steers the course χ
+    to χ_d = atan2(V_idy, V_idx) through the heading command ψ_d = χ_d − β_c, with the
+    crab angle β_c = atan2(v_g, u_g) of the ground velocity in body axes (u_g, v_g) (a
+    GNSS course and speed over ground): β_c is the sideslip β = atan2(v, u) in still water
+    and adds the drift of a current. The surge loop tracks the ground surge u_g to the
+    same reference. With the integrators of the PID autopilot, a steady sideslip or
+    current leaves no steady error of the ground velocity (the heading autopilot leaves
+    an error of β in course, and of the current in speed).
     """
 
     __pydantic_config__ = ConfigDict(extra="forbid")
@@ -59,11 +79,19 @@ class AutopilotOptions:
     kind: AutopilotKind = "pid"
     surge_reference: SurgeReference = "u_id"
     derivative: Derivative = "measurement"
+    steer: Steer = "heading"
 
     def __post_init__(self) -> None:
         check_choice("kind", self.kind, get_args(AutopilotKind))
         check_choice("surge_reference", self.surge_reference, get_args(SurgeReference))
         check_choice("derivative", self.derivative, get_args(Derivative))
+        check_choice("steer", self.steer, get_args(Steer))
+
+    @property
+    def key(self) -> str:
+        """The build-time choices as a cache-key fragment (the heading autopilot's as before)."""
+        key = f"{self.kind}-{self.surge_reference}-{self.derivative}"
+        return key if self.steer == "heading" else f"{key}-{self.steer}"
 
 
 def heading_gains_by_pole_placement(
@@ -187,24 +215,33 @@ def make_autopilot(options: AutopilotOptions):
     """Compile the autopilot that follows a desired earth velocity, for ``options``.
 
     The returned part has the signature
-    ``autopilot(ψ, cos ψ, sin ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, gains, vessel)
-    -> (τ1, τ3, e_u, e_ψ, u_id, v_id, ψ_id)`` with (ψ, …, z_ψ) one hunter's state,
-    (vdx, vdy) the desired velocity through the water and
-    (adx, ady) its time derivative, ``gains`` :meth:`Gains.as_array` and ``vessel``
-    :meth:`VesselParams.as_array`. It forms the surge and heading references (with their
-    exact derivatives) and calls :func:`pid_track` or :func:`model_track`.
+    ``autopilot(ψ, cos ψ, sin ψ, u, v, r, z_u, z_ψ, vdx, vdy, adx, ady, u_g, v_g, gains,
+    vessel) -> (τ1, τ3, e_u, e_ψ, u_d, v_d, ψ_d)`` with (ψ, …, z_ψ) one hunter's state,
+    (vdx, vdy) the desired velocity (through the water for the heading autopilot, over
+    ground for the course autopilot), (adx, ady) its time derivative, (u_g, v_g) [m/s] the
+    hunter's velocity over ground in body axes (read only by ``steer = "course"``),
+    ``gains`` :meth:`Gains.as_array` and ``vessel`` :meth:`VesselParams.as_array`. It forms
+    the surge and heading references (with their exact derivatives) and calls
+    :func:`pid_errors` or :func:`model_errors`.
+
+    The course autopilot's heading error is wrap(χ_d − β_c − ψ) = wrap(atan2(v_d, u_d) −
+    β_c) and its surge error u_ref − u_g; ψ̇_d is fed forward as χ̇_d (β̇_c is not), which
+    only the ``derivative = "error"`` and model autopilots read.
     """
     use_speed = options.surge_reference == "speed"
     on_error = options.derivative == "error"
     model = options.kind == "model"
+    course = options.steer == "course"
 
-    def autopilot(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, vessel):
+    def autopilot(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, vessel):
         u_d = vdx * c + vdy * s
         v_d = -vdx * s + vdy * c
         speed2 = vdx * vdx + vdy * vdy
         # wrap(ψ_d − ψ) is the angle of V_id seen from the bow: atan2(v_d, u_d), with no
         # separate atan2 for ψ_d and no wrapping.
         e_psi = atan2(v_d, u_d)
+        if course:  # build-time constant: compiled away for the heading autopilot
+            e_psi = wrap_angle(e_psi - atan2(vg, max(ug, COURSE_MIN_SPEED)))
         psi_d = psi + e_psi
         if use_speed:  # build-time constant: compiled away
             u_ref = math.sqrt(speed2)
@@ -214,7 +251,7 @@ def make_autopilot(options: AutopilotOptions):
             # d/dt (V·h) = V̇·h + V·ḣ with ḣ = r (−sin ψ, cos ψ)
             du_ref = adx * c + ady * s + r * v_d
         dpsi_d = (vdx * ady - vdy * adx) / speed2 if speed2 > 0.0 else 0.0
-        e_u = u_ref - u
+        e_u = u_ref - ug if course else u_ref - u
         # The heading error is e_ψ itself: wrapping (ψ + e_ψ) − ψ again would only add
         # rounding (and latency).
         if model:
@@ -227,6 +264,4 @@ def make_autopilot(options: AutopilotOptions):
             )
         return tau1, tau3, e_u, e_psi, u_d, v_d, wrap_angle(psi_d)
 
-    return part(
-        autopilot, key=f"{options.kind}-{options.surge_reference}-{options.derivative}", inline=True
-    )
+    return part(autopilot, key=options.key, inline=True)

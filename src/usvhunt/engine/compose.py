@@ -39,17 +39,23 @@ def _law_control(options: AutopilotOptions):
     """The paper's inner loop: the autopilot tracks the hunting law's desired velocity."""
     autopilot = make_autopilot(options)
 
-    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i):
-        return autopilot(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal)
+    def control(
+        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal, inputs, i
+    ):  # fmt: skip
+        return autopilot(
+            psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal
+        )  # fmt: skip
 
-    key = f"law-{options.kind}-{options.surge_reference}-{options.derivative}"
+    key = f"law-{options.key}"
     return _jit.part(control, key=key, inline=True)
 
 
 def _reference_control(options: AutopilotOptions):
     """PID tracking of external surge and heading references ``inputs = (u_ref, ψ_ref)``."""
 
-    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i):
+    def control(
+        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal, inputs, i
+    ):  # fmt: skip
         u_ref, psi_ref = inputs[i, 0], inputs[i, 1]
         tau1, tau3, e_u, e_psi = pid_track(
             psi, u, v, r, z_u, z_psi, u_ref, 0.0, psi_ref, 0.0, gains, nominal, False
@@ -62,7 +68,9 @@ def _reference_control(options: AutopilotOptions):
 def _force_control(options: AutopilotOptions):
     """External surge force and yaw moment ``inputs = (τ1, τ3)``; integrators stay at 0."""
 
-    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i):
+    def control(
+        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal, inputs, i
+    ):  # fmt: skip
         u_d = vdx * c + vdy * s
         v_d = -vdx * s + vdy * c
         return inputs[i, 0], inputs[i, 1], 0.0, 0.0, u_d, v_d, atan2(vdy, vdx)
@@ -82,6 +90,8 @@ def make_drive(config: KernelConfig):
     actuator limits and the vessel part. ``current`` is (cx, cy, cax, cay).
     """
     compensate = config.current == "compensated"
+    # The course autopilot reads the ground velocity in body axes; the others never do.
+    course = config.autopilot.steer == "course"
     control = _CONTROLS[config.control](config.autopilot)
     limit = config.option("limits").functions[0]
     kinetics = config.vessel.compiled_kinetics
@@ -95,9 +105,15 @@ def make_drive(config: KernelConfig):
             vdy -= current[1]
             adx -= current[2]
             ady -= current[3]
+        if course:  # build-time constant: (u, v) plus the current in body axes
+            ug = u + current[0] * c + current[1] * s
+            vg = v - current[0] * s + current[1] * c
+        else:
+            ug, vg = u, v
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
-            psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i
-        )
+            psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal,
+            inputs, i,
+        )  # fmt: skip
         tau1, tau3, e_u, e_psi, saturated = limit(
             tau1, tau3, e_u, e_psi, env[LIMITS], env[LIMITS + 1]
         )

@@ -137,7 +137,7 @@ class KernelConfig:
         return "-".join(
             (
                 self.hunter_model, self.control, self.law.key, self.vessel.key,
-                self.invader.key, self.disturbance, a.kind, a.surge_reference, a.derivative,
+                self.invader.key, self.disturbance, a.key,
                 self.current, self.limits, self.safety, self.sensing,
             )
         )  # fmt: skip
