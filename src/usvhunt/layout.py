@@ -34,16 +34,21 @@ CURRENT, LIMITS, SAFETY, SENSE = 0, 6, 8, 10
 #: Gains row: surge PID, heading PID, model-based autopilot (k_u, ω_ψ, ζ_ψ).
 GAINS = ("kpu", "kiu", "kdu", "kpp", "kip", "kdp", "model_ku", "model_omega", "model_zeta")
 #: Online statistics per scenario (float): closest hunter–hunter distance [m], peak |τ1|
-#: [N], peak |τ3| [N·m], total path length of all hunters [m], steps with a saturated input.
+#: [N], peak |τ3| [N·m], total path length of all hunters [m], steps with a saturated input,
+#: the effort sum; over the score window (from step ``TOL[3]``): step points counted, those
+#: with every hunter in the settling band, Σ e_l² [m²] and Σ e_α² [rad²] over hunters and
+#: points.
 STATS = (
     "min_separation", "peak_tau1", "peak_tau3", "path_length", "saturated_steps", "effort_sum",
+    "score_points", "score_in_band", "score_sq_distance", "score_sq_bearing",
 )  # fmt: skip
 #: Integer bookkeeping per scenario.
 STATUS = (
     "code", "fail_step", "fail_vehicle", "last_unsettled_step", "settled_since", "capture_step",
 )  # fmt: skip
-#: Tolerances row: settling thresholds on max|e_l| [m], max|e_α| [rad]; capture hold [steps].
-TOL = ("distance", "bearing", "hold_steps")
+#: Tolerances row: settling thresholds on max|e_l| [m], max|e_α| [rad]; capture hold
+#: [steps]; the first (absolute) step of the score window.
+TOL = ("distance", "bearing", "hold_steps", "score_from_step")
 #: Ring slot columns per hunter: radius l_d [m], bearing α_d(0) [rad], rate α̇_d [rad/s]
 #: (α_d(t) = α_d(0) + α̇_d t).
 SLOT = ("l_d", "alpha_d", "alpha_rate")

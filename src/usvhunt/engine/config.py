@@ -151,8 +151,8 @@ class Kernel(NamedTuple):
     and ``run_lanes_parallel`` in blocks of :data:`~usvhunt.engine.LANES` scenarios
     vectorised across lanes (the same bits): ``arrays`` a
     :class:`~usvhunt.layout.KernelArrays`, ``span`` a :class:`~usvhunt.layout.Span`,
-    ``tol`` the (3,) :data:`~usvhunt.layout.TOL` row, ``records`` a
-    :class:`~usvhunt.layout.Records`, ``stats`` (B, 6) and ``status`` (B, 6, int64)
+    ``tol`` the (4,) :data:`~usvhunt.layout.TOL` row, ``records`` a
+    :class:`~usvhunt.layout.Records`, ``stats`` (B, 10) and ``status`` (B, 6, int64)
     accumulators. ``deriv(t, arrays, b, rates)`` is the right-hand side of scenario b at its
     current state, into a :class:`~usvhunt.layout.Rates` (for solve_ivp and tests); it
     returns whether an input is saturated. Each is a :class:`~usvhunt.engine.validate.Checked`

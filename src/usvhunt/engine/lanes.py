@@ -227,7 +227,7 @@ def make_run_block(config: KernelConfig, block: int):
             np.empty((4, N_STATE, n, n_lanes)), np.empty((N_SIGNALS + 1, n, n_lanes)),
             np.empty((n_lanes, n_p)), np.empty((n_lanes, n_p)), np.empty((4, n_lanes, n_p)),
             np.empty((n_lanes, N_INVADER_SIGNALS)), np.empty((n, N_STATE)),
-            np.empty((n, N_SIGNALS)), np.empty((6, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
+            np.empty((n, N_SIGNALS)), np.empty((8, n_lanes)), np.ones(n_lanes, dtype=np.bool_),
         )  # fmt: skip
         rows = scratch(arrays, n_lanes)
         xs, xt, ks, sg = borrow(own[0]), borrow(own[1]), borrow(own[2]), borrow(own[3])

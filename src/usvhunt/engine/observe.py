@@ -1,10 +1,10 @@
 """Observers: what the kernels record and accumulate at every step point, both layouts.
 
 Recording (:func:`record`, rows by :func:`record_row`), the online metrics (closest
-separation, peak inputs, settling and capture bookkeeping: :func:`observe`,
-:func:`settle`) and the path length (:func:`path`). The ``*_lanes`` variants do the same
-operations in the same order across the lanes of a block (vectorised), so both kernels give
-the same numbers to the bit.
+separation, peak inputs, settling and capture bookkeeping, the score window:
+:func:`observe`, :func:`settle`, :func:`score`) and the path length (:func:`path`). The
+``*_lanes`` variants do the same operations in the same order across the lanes of a block
+(vectorised), so both kernels give the same numbers to the bit.
 """
 
 from __future__ import annotations
@@ -78,11 +78,29 @@ def settle(step, settled, saturated, tol, stats, status):
 
 
 @_jit.part(inline=True)
+def score(step, settled, sq_distance, sq_bearing, tol, stats):
+    """The score window's sums at step point ``step`` (:data:`~usvhunt.layout.STATS`).
+
+    From the step ``tol[3]`` on (the first point of the last 30 s,
+    :data:`usvhunt.simulation.metrics.SCORE_WINDOW_S`): the points counted, the points at
+    which every hunter is in the settling band, and Σ e_l², Σ e_α² over the hunters
+    (``sq_distance``, ``sq_bearing``: this point's sums). The metrics divide them
+    (:func:`usvhunt.simulation.metrics.score_metrics`).
+    """
+    if step >= tol[3]:
+        stats[6] += 1.0
+        if settled:
+            stats[7] += 1.0
+        stats[8] += sq_distance
+        stats[9] += sq_bearing
+
+
+@_jit.part(inline=True)
 def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
     """:func:`observe` for the lanes of a block, the same operations in the same order.
 
     ``xs`` (8, N, L) states, ``sg`` (8, N, L) signals and saturation flags, ``acc``
-    (6, L) scratch; the accumulations run across lanes (vectorised), the settling
+    (8, L) scratch; the accumulations run across lanes (vectorised), the settling
     bookkeeping per active lane.
     """
     n, n_lanes = xs.shape[1], xs.shape[2]
@@ -93,6 +111,8 @@ def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
         acc[3, lane] = 1.0
         acc[4, lane] = 0.0
         acc[5, lane] = 0.0
+        acc[6, lane] = 0.0
+        acc[7, lane] = 0.0
     for i in range(n):
         for j in range(i + 1, n):
             for lane in range(n_lanes):
@@ -104,6 +124,8 @@ def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
             acc[1, lane] = max(acc[1, lane], abs(sg[5, i, lane]))
             acc[2, lane] = max(acc[2, lane], abs(sg[6, i, lane]))
             acc[5, lane] += sg[5, i, lane] * sg[5, i, lane] + sg[6, i, lane] * sg[6, i, lane]
+            acc[6, lane] += sg[0, i, lane] * sg[0, i, lane]
+            acc[7, lane] += sg[1, i, lane] * sg[1, i, lane]
             ok = abs(sg[0, i, lane]) < tol[0] and abs(sg[1, i, lane]) < tol[1]
             acc[3, lane] = acc[3, lane] if ok else 0.0
             acc[4, lane] = 1.0 if sg[N_SIGNALS, i, lane] != 0.0 else acc[4, lane]
@@ -115,6 +137,7 @@ def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
             stats[b, 2] = acc[2, lane]
             stats[b, 5] += 0.5 * acc[5, lane] if step == 0 else acc[5, lane]
             settle(step, acc[3, lane] != 0.0, acc[4, lane] != 0.0, tol, stats[b], status[b])
+            score(step, acc[3, lane] != 0.0, acc[6, lane], acc[7, lane], tol, stats[b])
 
 
 @_jit.part(inline=True)
@@ -149,6 +172,8 @@ def path(sixth, ks, stats):
 def observe(step, hs, sig, saturated, tol, stats, status):
     """Online metrics at a step point: separation, peak inputs, effort, settling, capture.
 
+    And the score window's sums (:func:`score`).
+
     The effort sum adds Σ_i (τ1² + τ3²) of this step point, half of it at t = 0
     (:data:`~usvhunt.layout.STATS`; :func:`usvhunt.simulation.metrics.control_effort` takes half of
     the last point off: the trapezoid rule of ∫ Σ_i (τ1² + τ3²) dt).
@@ -163,11 +188,16 @@ def observe(step, hs, sig, saturated, tol, stats, status):
     stats[0] = math.sqrt(closest2)
     settled = True
     effort = 0.0
+    sq_distance = 0.0
+    sq_bearing = 0.0
     for i in range(n):
         stats[1] = max(stats[1], abs(sig[i, 5]))
         stats[2] = max(stats[2], abs(sig[i, 6]))
         effort += sig[i, 5] * sig[i, 5] + sig[i, 6] * sig[i, 6]
+        sq_distance += sig[i, 0] * sig[i, 0]
+        sq_bearing += sig[i, 1] * sig[i, 1]
         if not (abs(sig[i, 0]) < tol[0] and abs(sig[i, 1]) < tol[1]):
             settled = False
     stats[5] += 0.5 * effort if step == 0 else effort  # the trapezoid's half weight at t = 0
     settle(step, settled, saturated, tol, stats, status)
+    score(step, settled, sq_distance, sq_bearing, tol, stats)

@@ -98,8 +98,8 @@ def make_validators(config: KernelConfig):
     def check_run(a, span, tol, records, stats, status) -> None:
         b, n = check_arrays(a)
         k = "kernel"
-        _shape(k, "tol", tol, (N_TOL,), "(3,)")
-        _shape(k, "stats", stats, (b, N_STATS), "(B, 6)")
+        _shape(k, "tol", tol, (N_TOL,), f"({N_TOL},)")
+        _shape(k, "stats", stats, (b, N_STATS), f"(B, {N_STATS})")
         _shape(k, "status", status, (b, N_STATUS), "(B, 6)")
         step0, n_steps = span.step0, span.n_steps
         if step0 < 0 or n_steps < 0 or n_steps > MAX_STEP - step0:

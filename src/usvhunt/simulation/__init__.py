@@ -162,7 +162,7 @@ class BatchOutput:
     """What :func:`run_batch` returns: final arrays, records and per-run bookkeeping.
 
     ``time`` (R,) [s], ``hunters`` (R, B, N, 8), ``invader`` (R, B, 5), ``signals``
-    (R, B, N, 7); ``final`` the integrated :class:`BatchArrays`; ``stats`` (B, 6) and
+    (R, B, N, 7); ``final`` the integrated :class:`BatchArrays`; ``stats`` (B, 10) and
     ``status`` (B, 6) in the :data:`~usvhunt.layout.STATS` and
     :data:`~usvhunt.layout.STATUS` layouts; ``dt`` [s]; ``n_steps`` the absolute step
     count reached.
@@ -451,7 +451,7 @@ def _check_reach(config: KernelConfig, arrays: BatchArrays, dt: float, last: int
 
 
 def _check_tol(tol: Any) -> np.ndarray:
-    """``tol`` as the kernel's (3,) row: distance [m], bearing [rad], hold [s]."""
+    """``tol`` as (distance [m], bearing [rad], hold [s]), checked (the kernel row's first 3)."""
     if isinstance(tol, str | bytes) or not hasattr(tol, "__len__") or len(tol) not in (2, 3):
         raise ConfigError(f"tol must be (distance, bearing[, hold]), got {tol!r}")
     names = ("tol distance", "tol bearing", "tol hold")
@@ -517,6 +517,7 @@ class BatchStepper:
         *,
         dt: float,
         tol: tuple[float, ...] = (0.1, 0.05, 0.0),
+        score_from: int | None = None,
     ) -> None:
         if not isinstance(config, KernelConfig):
             raise ConfigError(f"config must be a KernelConfig, got {type(config).__name__}")
@@ -538,7 +539,11 @@ class BatchStepper:
         hold_steps = round(tol_row[2] / self.dt)
         if hold_steps > engine.MAX_STEP:
             raise ConfigError(f"tol hold ({tol_row[2]!r} s) is beyond any run at dt = {dt!r}")
-        self.tol = np.array([tol_row[0], tol_row[1], hold_steps], dtype=float)
+        # The score window's sums (STATS) run from step score_from on; None: no window.
+        if score_from is None:
+            score_from = engine.MAX_STEP + 1
+        check_integer("score_from", score_from, 0, engine.MAX_STEP + 1)
+        self.tol = np.array([tol_row[0], tol_row[1], hold_steps, score_from], dtype=float)
         self._observed = False  # whether the point at self.step has been observed
         self._broken = False
         # The layout last checked (_check_state): the copies made here are C-contiguous,
@@ -691,8 +696,13 @@ def run_batch(
     threads: int | None = None,
     lanes: bool | None = None,
     piece_steps: int | None = None,
+    score_window: float = 30.0,
 ) -> BatchOutput:
     """Integrate B scenarios with the kernel for ``config`` from t = 0 (``arrays`` untouched).
+
+    ``score_window`` [s]: the score sums of :data:`~usvhunt.layout.STATS` cover the step
+    points of the last ``score_window`` seconds (:func:`score_from_step`; the metrics'
+    :data:`~usvhunt.simulation.metrics.SCORE_WINDOW_S`).
 
     ``record_every=None`` records only the first and the last sample (metrics only, no
     trajectories kept). ``parallel`` spreads scenarios over ``threads`` numba threads.
@@ -710,11 +720,23 @@ def run_batch(
         b, n = arrays.hunters.shape[:2]
         check_run_size(batch=max(b, 1), hunters=max(n, 1), n_steps=n_steps,
                        record_every=record_every)  # fmt: skip
-    stepper = BatchStepper(config, arrays, dt=dt, tol=tol)
+    check_positive("score_window", score_window)
+    stepper = BatchStepper(
+        config, arrays, dt=dt, tol=tol, score_from=score_from_step(n_steps, dt, score_window)
+    )
     return stepper.advance(
         n_steps, record_every=record_every, parallel=parallel, threads=threads, lanes=lanes,
         piece_steps=piece_steps,
     )  # fmt: skip
+
+
+def score_from_step(n_steps: int, dt: float, window: float) -> int:
+    """The first step of the score window: step points k ≥ n_steps − round(window/dt).
+
+    The window holds the points t_k = k·dt with t_k ≥ T − ``window`` (T = n_steps·dt), the
+    whole run when it is shorter.
+    """
+    return max(0, n_steps - round(window / dt))
 
 
 class _PartFailed(ConfigError):
@@ -861,7 +883,9 @@ class SimulationResult:
     (:func:`usvhunt.simulation.metrics.control_effort` makes it the trapezoid rule);
     ``last_unsettled_step`` is the last step at which the settling criterion failed (−1:
     never) and ``capture_step`` the step at which it had held for the capture hold time
-    (−1: not captured).
+    (−1: not captured). ``score_sums`` are the score window's sums of the kernels
+    (``score_points``, ``score_in_band``, ``score_sq_distance``, ``score_sq_bearing`` of
+    :data:`~usvhunt.layout.STATS`; :func:`usvhunt.simulation.metrics.score_metrics`).
     """
 
     scenario: Scenario
@@ -877,6 +901,7 @@ class SimulationResult:
     saturated_steps: int = 0
     capture_step: int = -1
     effort_sum: float = 0.0
+    score_sums: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def state(self, name: str) -> np.ndarray:
@@ -1049,4 +1074,5 @@ def simulate(
         saturated_steps=int(out.stats[0, 4]),
         capture_step=int(out.status[0, 5]),
         effort_sum=float(out.stats[0, 5]),
+        score_sums=tuple(float(v) for v in out.stats[0, 6:10]),
     )

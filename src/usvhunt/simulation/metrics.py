@@ -41,7 +41,14 @@ METRIC_KEYS = (
     "peak_surge_force",
     "peak_yaw_moment",
     "control_effort",
+    "score_in_band_fraction",
+    "score_rms_distance_m",
+    "score_rms_bearing_rad",
 )
+
+#: The score window [s]: the continuous scores cover the step points of the last this many
+#: seconds of a run (:func:`score_metrics`; docs/conventions.md, "Scores").
+SCORE_WINDOW_S = 30.0
 
 #: The unit of every key metrics.json can hold ("" for labels, counts and fractions).
 METRIC_UNITS = {
@@ -67,6 +74,9 @@ METRIC_UNITS = {
     "peak_surge_force": "N",
     "peak_yaw_moment": "N m",
     "control_effort": "N^2 s",
+    "score_in_band_fraction": "",
+    "score_rms_distance_m": "m",
+    "score_rms_bearing_rad": "rad",
     "captured": "",
     "capture_time_s": "s",
     "capture_hold_s": "s",
@@ -108,6 +118,9 @@ METRIC_KINDS = {
     "peak_surge_force": "float",
     "peak_yaw_moment": "float",
     "control_effort": "float",
+    "score_in_band_fraction": "float",
+    "score_rms_distance_m": "float",
+    "score_rms_bearing_rad": "float",
     "captured": "bool",
     "capture_time_s": "float",
     "capture_hold_s": "float",
@@ -136,6 +149,35 @@ def control_effort(effort_sum: float, final_signals: np.ndarray, dt: float) -> f
     tau1, tau3 = s[:, SIGNALS.index("tau1")], s[:, SIGNALS.index("tau3")]
     last = float(np.sum(tau1 * tau1 + tau3 * tau3))
     return (effort_sum - 0.5 * last) * dt / s.shape[0]
+
+
+def score_metrics(
+    points: float, in_band: float, sq_distance: float, sq_bearing: float, hunters: int
+) -> dict[str, float | None]:
+    """The continuous scores of a run from the kernels' score-window sums.
+
+    Over the window (the step points t_k = k·dt with t_k ≥ T − :data:`SCORE_WINDOW_S`,
+    ``points`` of them; :func:`usvhunt.simulation.score_from_step`):
+
+    - ``score_in_band_fraction`` = ``in_band`` / ``points``: the fraction of those points
+      at which every hunter is in the settling band (|e_l| < distance, |e_α| < bearing);
+    - ``score_rms_distance_m`` = √(Σ_k Σ_i e_l,i(t_k)² / (points · N)) and
+      ``score_rms_bearing_rad`` likewise with e_α: the RMS of the law's hunting errors over
+      the hunters and the window's points.
+
+    None for all three where the window holds no point.
+    """
+    if points <= 0:
+        return dict.fromkeys(SCORE_KEYS)
+    return {
+        "score_in_band_fraction": in_band / points,
+        "score_rms_distance_m": float(np.sqrt(sq_distance / (points * hunters))),
+        "score_rms_bearing_rad": float(np.sqrt(sq_bearing / (points * hunters))),
+    }
+
+
+#: The keys of :func:`score_metrics`.
+SCORE_KEYS = ("score_in_band_fraction", "score_rms_distance_m", "score_rms_bearing_rad")
 
 
 def final_hold(last_unsettled_step: int, dt: float, n_steps: int) -> float:
@@ -241,7 +283,8 @@ def run_metrics(result) -> dict[str, Any]:
     stats = _row(STATS, min_separation=result.min_separation, peak_tau1=result.peak_tau1,
                  peak_tau3=result.peak_tau3, path_length=result.path_length,
                  saturated_steps=result.saturated_steps,
-                 effort_sum=result.effort_sum)  # fmt: skip
+                 effort_sum=result.effort_sum,
+                 **dict(zip(STATS[6:10], result.score_sums, strict=True)))  # fmt: skip
     status = _row(STATUS, last_unsettled_step=result.last_unsettled_step,
                   capture_step=result.capture_step)  # fmt: skip
     return metrics_of_run(
@@ -307,6 +350,13 @@ def metrics_of_run(
         "peak_surge_force": stats["peak_tau1"],
         "peak_yaw_moment": stats["peak_tau3"],
         "control_effort": control_effort(stats["effort_sum"], signals, sc.dt),
+        **score_metrics(
+            stats["score_points"],
+            stats["score_in_band"],
+            stats["score_sq_distance"],
+            stats["score_sq_bearing"],
+            sc.n_hunters,
+        ),
     }
     metrics = {key: _plain(out[key]) for key in METRIC_KEYS}
     metrics.update(_feature_metrics(sc, stats, status))
