@@ -550,6 +550,10 @@ class VesselModel(_Part):
     #: Gain presets designed for this hull, by name (``{"tuned": Gains(...)}``); a
     #: scenario's preset name looks here first, then in the paper's presets.
     gains: dict[str, Any] = field(default_factory=dict, kw_only=True)
+    #: ``scale(params) -> HullScale`` (:class:`usvhunt.hulls.nominal.HullScale`): the hull's
+    #: length, top speed and actuator limits, by which a benchmark family is scaled to it
+    #: (None: the benchmark scales it as the paper's hull, with limits by its damping).
+    scale: Callable[[Any], Any] | None = field(default=None, kw_only=True)
 
     KIND = "vessel"
 

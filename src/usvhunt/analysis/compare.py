@@ -40,6 +40,7 @@ def compare_runs(
     success: str = "settled",
     time: str = "settling_time_s",
     common: bool = False,
+    extra: tuple[str, ...] = (),
 ) -> dict[str, Any]:
     """The paired tests of ``candidate`` against ``reference``, matched on ``draw``.
 
@@ -55,6 +56,9 @@ def compare_runs(
     the same draws cannot be paired), unless ``common``: then the pairs are the draws both
     tables hold (two runs of one seed with other run counts share their first draws) and
     ``pairs`` says how many; none in common is still refused.
+
+    ``extra`` names further continuous columns compared like the :data:`OUTCOMES` (the
+    benchmark's scores), each under its own name.
     """
     for name, table in (("reference", reference), ("candidate", candidate)):
         if "draw" not in table.columns:
@@ -74,7 +78,7 @@ def compare_runs(
     out: dict[str, Any] = {"pairs": len(a)}
     won_a, won_b = _succeeded(a, success), _succeeded(b, success)
     out["success"] = mcnemar(won_a, won_b, confidence=confidence).as_dict()
-    for column in _outcomes(time):
+    for column in (*_outcomes(time), *extra):
         va = _finite_where_ok(a, column)
         vb = _finite_where_ok(b, column)
         if column == time:  # a time "to success" only where the run succeeded

@@ -10,10 +10,17 @@ draws (``tests/test_benchmark.py`` checks it). Each law is compared with a refer
 in the same (family, vessel) pair by pair on their common draws (:func:`compare_cells`).
 
 A family is a built-in scenario adapted to each hull (:func:`family_scenario`): the hull's own
-``tuned`` gain preset (:attr:`~usvhunt.parts.VesselModel.gains`), and actuator limits scaled
-to the hull (the same steady top speed and yaw rate under its nominal linear damping as the
-paper's hull has under the built-in's limits). The geometry (ring radius, start annulus,
-invader speed) is the built-in's for every hull.
+``tuned`` gain preset (:attr:`~usvhunt.parts.VesselModel.gains`), and the built-in's geometry,
+speeds and limits in the hull's own terms (:func:`scale_scenario`): lengths (ring radius,
+start distances, settling band) in hull lengths, speeds (invader, current) as fractions of
+the hull's top speed, input limits as fractions of its own actuators' limits
+(:class:`~usvhunt.hulls.nominal.HullScale`, :attr:`~usvhunt.parts.VesselModel.scale`), all
+relative to the paper's hull, whose cells are the built-ins themselves.
+
+A *controller* is a hunting law with an autopilot: ``LAW`` steers by heading (the paper's
+autopilot), ``LAW@course`` with the course autopilot (``steer = "course"``,
+:class:`~usvhunt.control.autopilot.AutopilotOptions`), which compensates the crab angle
+and a current's drift (:func:`split_controller`).
 
 Outputs in ``DIR``: ``cells/FAMILY/VESSEL/LAW/`` (each a sweep directory, resumable),
 ``leaderboard.parquet``, ``comparisons.parquet`` and ``leaderboard.md``
@@ -38,7 +45,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, check_integer, check_positive
-from ..hulls.paper import VesselParams
+from ..hulls.nominal import HullScale
+from ..hulls.paper import PAPER_SCALE, VesselParams
 from ..options.limits import Limits
 from ..output import write_json, write_text
 from ..parts import Choice, builtin_names, resolve
@@ -59,6 +67,10 @@ class Family:
 
     ``success`` names what counts as a success: ``"settled"`` (the settling criterion held
     to the end for its hold time) or ``"captured"`` (an evasive invader held in the ring).
+    ``band``: ``"hull"`` (the built-in's settling band, its distance in hull lengths) or
+    ``"sensing"``: a band matched to the sensing noise σ, :data:`SENSING_BAND` σ in
+    distance and :data:`SENSING_BAND` σ / l_d in bearing (a band below the noise of the
+    invader's estimate measures the sensor, not the controller).
     """
 
     name: str
@@ -66,6 +78,11 @@ class Family:
     description: str
     hunters: int | None = None
     success: str = "settled"
+    band: str = "hull"
+
+
+#: The ``"sensing"`` band of a family, in units of the sensing noise σ (:class:`Family`).
+SENSING_BAND = 1.5
 
 
 #: The families of the leaderboard, in its order.
@@ -80,8 +97,13 @@ FAMILIES: dict[str, Family] = {
             "six hunters, evasive invader, Kalman sensing, limits",
             success="captured",
         ),
-        Family("current", "current", "constant invader in a 0.13 m/s current the law ignores"),
-        Family("noisy", "noisy-sensing", "invader seen through a Kalman filter, σ = 0.2 m"),
+        Family("current", "current", "constant invader in a current the law ignores"),
+        Family(
+            "noisy",
+            "noisy-sensing",
+            "invader seen through a Kalman filter, σ = 0.2 m; band 1.5 σ",
+            band="sensing",
+        ),
         Family("limits", "saturated", "actuator limits with anti-windup"),
         Family("hunters-8", "paper-constant", "eight hunters, constant invader", hunters=8),
     )
@@ -113,7 +135,7 @@ class BenchmarkSpec:
                 raise ConfigError(f"{name}: {list(values)} names one twice")
             object.__setattr__(self, name, values)
         for ref in self.laws:
-            resolve("law", ref)
+            resolve("law", split_controller(ref)[0])
         for ref in self.vessels:
             resolve("vessel", ref)
         for name in self.families:
@@ -132,28 +154,130 @@ class BenchmarkSpec:
 
 
 def default_spec(runs: int = 200, seed: int = 0) -> BenchmarkSpec:
-    """Every built-in law, vessel and family."""
+    """Every built-in law (and :data:`DEFAULT_EXTRA`), vessel and family."""
     return BenchmarkSpec(
-        laws=tuple(builtin_names("law")), vessels=tuple(builtin_names("vessel")),
+        laws=(*builtin_names("law"), *DEFAULT_EXTRA), vessels=tuple(builtin_names("vessel")),
         families=tuple(FAMILIES), runs=runs, seed=seed,
     )  # fmt: skip
+
+
+#: Controllers the default benchmark runs beside the built-in laws (with their heading
+#: autopilot): the paper's law with the course autopilot.
+DEFAULT_EXTRA = ("paper@course",)
+#: The steering modes a controller name may add to a law (``LAW@course``).
+STEERS = ("heading", "course")
+
+
+def split_controller(ref: str) -> tuple[str, str]:
+    """``"LAW@STEER"`` → (``LAW``, ``STEER``); a law reference alone steers by heading.
+
+    ``STEER`` is one of :data:`STEERS` (the autopilot's ``steer``); ``"LAW@heading"`` is
+    refused as a second name of ``"LAW"``.
+    """
+    if not isinstance(ref, str):
+        raise ConfigError(f"laws: a controller name must be a string, got {ref!r}")
+    if "@" not in ref:
+        return ref, "heading"
+    law, _, steer = ref.rpartition("@")
+    if steer not in STEERS[1:] or not law:
+        raise ConfigError(
+            f"laws: {ref!r}: a controller is LAW or LAW@STEER with STEER one of "
+            f"{', '.join(STEERS[1:])} (LAW alone steers by heading)"
+        )
+    return law, steer
 
 
 def _nominal(vessel: Choice) -> VesselParams:
     return vessel.part.nominal_params(vessel.params)
 
 
-def scaled_limits(limits: Limits, vessel: Choice) -> Limits:
-    """``limits`` (set for the paper's hull) scaled to ``vessel``.
+def hull_scale(vessel: Choice) -> HullScale:
+    """The :class:`HullScale` of ``vessel``: its part's ``scale(params)``.
 
-    τ1_max × d11'/d11 and τ3_max × d33'/d33, with d the nominal linear damping: the hull
-    then has the paper hull's steady top speed τ1_max/d11 and yaw rate τ3_max/d33 under its
-    nominal model.
+    A hull without one (a user's) is taken at the paper hull's length and top speed, with
+    the paper hull's limits scaled by its nominal linear damping: τ1_max × d11'/d11 and
+    τ3_max × d33'/d33 (the paper hull's steady top speed and yaw rate under its nominal
+    model).
     """
-    paper, own = VesselParams(), _nominal(vessel)
-    tau1 = None if limits.tau1 is None else limits.tau1 * own.d11 / paper.d11
-    tau3 = None if limits.tau3 is None else limits.tau3 * own.d33 / paper.d33
+    scale = vessel.part.scale
+    if scale is not None:
+        own = scale(vessel.params)
+        if not isinstance(own, HullScale):
+            raise ConfigError(
+                f"vessel {vessel.ref!r}: scale(params) must return a HullScale, got {own!r}"
+            )
+        return own
+    paper, own_model = VesselParams(), _nominal(vessel)
+    return replace(
+        PAPER_SCALE,
+        tau1_max=PAPER_SCALE.tau1_max * own_model.d11 / paper.d11,
+        tau3_max=PAPER_SCALE.tau3_max * own_model.d33 / paper.d33,
+        source="the paper hull's, limits scaled by the nominal linear damping",
+    )
+
+
+def scaled_limits(limits: Limits, vessel: Choice) -> Limits:
+    """``limits`` (set for the paper's hull) in ``vessel``'s terms.
+
+    τ1_max × τ1_own/τ1_paper and τ3_max × τ3_own/τ3_paper with the hulls' own actuator
+    limits (:func:`hull_scale`): the same fraction of its own actuators.
+    """
+    own = hull_scale(vessel)
+    tau1 = None if limits.tau1 is None else limits.tau1 * (own.tau1_max / PAPER_SCALE.tau1_max)
+    tau3 = None if limits.tau3 is None else limits.tau3 * (own.tau3_max / PAPER_SCALE.tau3_max)
     return Limits(tau1=tau1, tau3=tau3)
+
+
+def scale_factors(vessel: Choice) -> tuple[float, float]:
+    """(λ_L, λ_U): the hull's length and top speed over the paper hull's (1.0 for it)."""
+    own = hull_scale(vessel)
+    return own.length / PAPER_SCALE.length, own.top_speed / PAPER_SCALE.top_speed
+
+
+def _scaled_velocity(velocity: Any, lu: float, rate: float) -> Any:
+    """An invader velocity model with its speeds × ``lu`` and frequencies × ``rate``."""
+    from ..invaders.motion import ConstantVelocity, EvasiveMotion, SinusoidalVelocity
+
+    if isinstance(velocity, ConstantVelocity):
+        return replace(velocity, vx=velocity.vx * lu, vy=velocity.vy * lu)
+    if isinstance(velocity, SinusoidalVelocity):
+        return replace(
+            velocity, vx=velocity.vx * lu, vy=velocity.vy * lu, ax=velocity.ax * lu,
+            ay=velocity.ay * lu, wx=velocity.wx * rate, wy=velocity.wy * rate,
+        )  # fmt: skip
+    if isinstance(velocity, EvasiveMotion):
+        return replace(velocity, max_speed=velocity.max_speed * lu)
+    raise ConfigError(f"a benchmark family cannot scale the invader motion {velocity!r}")
+
+
+def scale_scenario(sc: Scenario, ll: float, lu: float) -> Scenario:
+    """``sc`` with its lengths × ``ll``, speeds × ``lu`` and rates × ``lu``/``ll``.
+
+    Lengths: hunter and invader positions, slot radii l_d, the settling band's distance,
+    the safety radius. Speeds: the invader's velocity (or top speed), the current, the
+    hunters' initial velocities. Rates: the invader's and the current's frequencies, the
+    ring rate. Times (dt, t_final, the hold) and angles are kept. With ``ll`` = ``lu`` = 1
+    (the paper's hull) every value is the built-in's to the bit.
+    """
+    rate = lu / ll
+    hunters = tuple(
+        replace(h, x=h.x * ll, y=h.y * ll, l_d=h.l_d * ll, u=h.u * lu, v=h.v * lu, r=h.r * rate)
+        for h in sc.hunters
+    )
+    inv = sc.invader
+    invader = replace(inv, x=inv.x * ll, y=inv.y * ll,
+                      velocity=_scaled_velocity(inv.velocity, lu, rate))  # fmt: skip
+    cur = sc.current
+    current = replace(cur, vx=cur.vx * lu, vy=cur.vy * lu, ax=cur.ax * lu, ay=cur.ay * lu,
+                      omega=cur.omega * rate)  # fmt: skip
+    safety = sc.safety
+    if safety.radius is not None:
+        safety = replace(safety, radius=safety.radius * ll)
+    return replace(
+        sc, hunters=hunters, invader=invader, current=current, safety=safety,
+        settling=replace(sc.settling, distance=sc.settling.distance * ll),
+        ring_rate=sc.ring_rate * rate,
+    )  # fmt: skip
 
 
 def _even_hunters(sc: Scenario, n: int) -> tuple[Hunter, ...]:
@@ -174,22 +298,40 @@ def _even_hunters(sc: Scenario, n: int) -> tuple[Hunter, ...]:
     )
 
 
-def family_scenario(family: str | Family, law: Any, vessel: Any) -> Scenario:
+def family_scenario(
+    family: str | Family, law: Any, vessel: Any, steer: str | None = None
+) -> Scenario:
     """The base scenario of one cell: ``family``'s built-in with ``law`` and ``vessel``.
 
-    ``law`` and ``vessel`` are part references, parts or :class:`Choice` objects (their
-    default parameters unless a Choice says otherwise). The hull's ``tuned`` gains and
-    :func:`scaled_limits` go with it.
+    ``law`` is a controller name (``LAW`` or ``LAW@course``, :func:`split_controller`), a
+    law part or a :class:`Choice`; ``vessel`` a part reference, part or Choice (default
+    parameters unless a Choice says otherwise); ``steer`` (default: the controller name's)
+    the autopilot's steering. The hull's ``tuned`` gains go with it, and the built-in at
+    the hull's scale: :func:`scale_scenario` by :func:`scale_factors`, the limits by
+    :func:`scaled_limits`; a ``"sensing"`` band for a family that has one (:class:`Family`).
     """
     fam = family if isinstance(family, Family) else FAMILIES[family]
+    named = "heading"
+    if isinstance(law, str):
+        law, named = split_controller(law)
+    steer = named if steer is None else steer
     law = law if isinstance(law, Choice) else Choice("law", law)
     vessel = vessel if isinstance(vessel, Choice) else Choice("vessel", vessel)
     sc = BUILTINS[fam.builtin]
     sc = replace(sc, name=fam.name, law=law, vessel=vessel, gains=preset_gains("tuned", vessel))
+    if steer != "heading":
+        sc = replace(sc, autopilot=replace(sc.autopilot, steer=steer))
     if fam.hunters is not None:
         sc = replace(sc, hunters=_even_hunters(sc, fam.hunters))
+    ll, lu = scale_factors(vessel)
+    sc = scale_scenario(sc, ll, lu)
     if sc.limits.active:
         sc = replace(sc, limits=scaled_limits(sc.limits, vessel))
+    if fam.band == "sensing":
+        sigma = sc.sensing.noise
+        ring = min(h.l_d for h in sc.hunters)
+        sc = replace(sc, settling=replace(sc.settling, distance=SENSING_BAND * sigma,
+                                          bearing=SENSING_BAND * sigma / ring))  # fmt: skip
     return sc
 
 
@@ -201,8 +343,8 @@ def _slug(ref: str) -> str:
     ``%XX`` (its UTF-8 bytes; ``+`` and ``%`` themselves too): a built-in's folder never
     holds a ``+``, so ``fixed:time`` and ``fixed-time`` never share one.
     """
-    if ":" not in ref:
-        return "".join(ch if ch.isalnum() or ch in "-_." else "-" for ch in ref)
+    if ":" not in ref:  # "@": a built-in law with another autopilot (LAW@course)
+        return "".join(ch if ch.isalnum() or ch in "-_.@" else "-" for ch in ref)
     module, _, attr = ref.partition(":")
 
     def escape(text: str) -> str:
@@ -275,10 +417,17 @@ def _cell_settings(where: Path) -> tuple[int, int]:
         raise ConfigError(f"{path}: unreadable cell manifest: {exc}") from None
 
 
-def _order(kind: str, name: str) -> tuple[int, str]:
-    """Sort key of a part name: the built-ins in their order, then others by name."""
+def _order(kind: str, name: str) -> tuple[int, int, str]:
+    """Sort key of a part name: the built-ins in their order, then others by name.
+
+    A controller ``LAW@STEER`` follows its law (:data:`STEERS` order).
+    """
+    steer = 0
+    if kind == "law" and "@" in name:
+        name, _, mode = name.rpartition("@")
+        steer = STEERS.index(mode) if mode in STEERS else len(STEERS)
     names = builtin_names(kind)
-    return (names.index(name), "") if name in names else (len(names), name)
+    return (names.index(name), steer, "") if name in names else (len(names), steer, name)
 
 
 def directory_cells(out: str | Path) -> list[Cell]:
@@ -398,11 +547,15 @@ def _check_out(out: Path, cells: Sequence[Cell]) -> dict[str, Any] | None:
 def _cell_sweep(cell: Cell) -> tuple[Any, dict]:
     """The sweep spec and base scenario (as data) of one cell."""
     from .. import sweep
+    from ..sweep.spec import DEFAULT_R_MAX, DEFAULT_R_MIN
 
     base = family_scenario(cell.family, cell.law, cell.vessel)
-    cell_spec = sweep.spec_from_dict(
-        {"base": cell.family, "runs": cell.runs, "seed": cell.seed}, source=cell.label
-    )
+    data: dict[str, Any] = {"base": cell.family, "runs": cell.runs, "seed": cell.seed}
+    ll, _ = scale_factors(Choice("vessel", cell.vessel))
+    if ll != 1.0:  # the start annulus in hull lengths (the paper hull's: the default)
+        data["initial"] = {"kind": "disc", "r_min": DEFAULT_R_MIN * ll,
+                           "r_max": DEFAULT_R_MAX * ll}  # fmt: skip
+    cell_spec = sweep.spec_from_dict(data, source=cell.label)
     return cell_spec, scenario_data(base)
 
 
@@ -484,7 +637,7 @@ def run_benchmark(
 
     out = Path(out)
     try:
-        resolve("law", reference)
+        resolve("law", split_controller(reference)[0])
     except ConfigError as exc:
         raise ConfigError(f"reference: {exc}") from None
     if spec is None:
@@ -569,6 +722,17 @@ COLUMNS = {
     "collisions": "runs whose two closest hunters came nearer than collision_m",
     "saturated_fraction": "mean over runs of the fraction of step points with an input at "
     "a limit (null without limits)",
+    "in_band_fraction": "mean over runs of the fraction of the last 30 s's step points with "
+    "every hunter in the success band (a diverged run counts 0)",
+    "rms_distance_m": "median over runs of the RMS of e_l over the hunters and the last 30 s",
+    "rms_bearing_rad": "median over runs of the RMS of e_α over the hunters and the last 30 s",
+}
+
+#: The per-run score columns of a cell's runs (metrics.score_metrics), by leaderboard column.
+SCORES = {
+    "in_band_fraction": "score_in_band_fraction",
+    "rms_distance_m": "score_rms_distance_m",
+    "rms_bearing_rad": "score_rms_bearing_rad",
 }
 
 
@@ -600,10 +764,23 @@ def _median(frame: Any, column: str) -> float | None:
     return float(np.median(values)) if len(values) else None
 
 
+def _in_band(frame: Any) -> float | None:
+    """Mean in-band fraction over the runs, a run that did not finish counting 0."""
+    column = SCORES["in_band_fraction"]
+    if column not in frame.columns or len(frame) == 0:
+        return None
+    values = frame[column].to_numpy(dtype=float, na_value=np.nan)
+    ok = (frame["status"] == "ok").to_numpy()
+    return float(np.where(ok & np.isfinite(values), values, 0.0).mean())
+
+
 def cell_row(
     frame: Any, family: str, vessel: str, law: str, collision_m: float, seed: int | None = None
 ) -> dict:
-    """One leaderboard row (:data:`COLUMNS`) from a cell's ``runs.parquet`` frame."""
+    """One leaderboard row (:data:`COLUMNS`) from a cell's ``runs.parquet`` frame.
+
+    A frame without score columns (a cell computed before they existed) has null scores.
+    """
     from ..analysis import is_small_sample, wilson_interval
 
     fam = FAMILIES[family]
@@ -633,7 +810,12 @@ def cell_row(
         "min_separation_m": float(np.nanmin(sep)) if np.isfinite(sep).any() else None,
         "collisions": int((sep < collision_m).sum()),
         "saturated_fraction": float(saturated.mean()) if len(saturated) else None,
-    }
+        "in_band_fraction": _in_band(frame),
+        "rms_distance_m": _median(frame, SCORES["rms_distance_m"])
+        if SCORES["rms_distance_m"] in frame.columns else None,
+        "rms_bearing_rad": _median(frame, SCORES["rms_bearing_rad"])
+        if SCORES["rms_bearing_rad"] in frame.columns else None,
+    }  # fmt: skip
 
 
 def _runs_frame(out: str | Path, cell: Cell) -> Any:
@@ -676,6 +858,8 @@ COMPARED = {
     "final_distance_error": ("final max |e_l|", "m", "max_final_distance_error_m"),
     "final_bearing_error": ("final max |e_α|", "rad", "max_final_bearing_error_rad"),
     "effort": ("effort", "N²·s", "control_effort"),
+    "in_band": ("fraction of the last 30 s in the band", "", "score_in_band_fraction"),
+    "rms_distance": ("RMS e_l over the last 30 s", "m", "score_rms_distance_m"),
 }
 
 #: The columns of ``comparisons.parquet``: one row per law against the reference law in
@@ -737,7 +921,11 @@ def compare_cells(frames: dict[Cell, Any], reference: str = "paper") -> Any:
         if cell.law == reference or ref is None or ref.seed != cell.seed:
             continue
         success, time = _success_columns(cell.family)
-        result = compare_runs(frames[ref], frame, success=success, time=time, common=True)
+        # The scores, where both cells recorded them (cells of older runs have none).
+        extra = tuple(c for c in (SCORES["in_band_fraction"], SCORES["rms_distance_m"])
+                      if c in frame.columns and c in frames[ref].columns)  # fmt: skip
+        result = compare_runs(frames[ref], frame, success=success, time=time, common=True,
+                              extra=extra)  # fmt: skip
         s = result["success"]
         row = {
             "family": cell.family, "vessel": cell.vessel, "law": cell.law,
@@ -750,11 +938,11 @@ def compare_cells(frames: dict[Cell, Any], reference: str = "paper") -> Any:
             "success_ci_high": s["ci_high"], "success_p": s["p_value"],
         }  # fmt: skip
         for key, (_, _, column) in COMPARED.items():
-            r = result[time if column is None else column]
+            r = result.get(time if column is None else column)  # None: a score not recorded
             for field in ("n", "reference_median", "candidate_median", "shift", "ci_low",
                           "ci_high", "coverage"):  # fmt: skip
-                row[f"{key}_{field}"] = r[field]
-            row[f"{key}_p"] = r["p_value"]
+                row[f"{key}_{field}"] = None if r is None else r[field]
+            row[f"{key}_p"] = None if r is None else r["p_value"]
         rows.append(row)
     frame = pd.DataFrame(rows, columns=list(COMPARISON_COLUMNS))
     for column in frame.columns[5:]:  # None (no pair) as NaN: one float or int dtype per column
@@ -835,19 +1023,23 @@ def leaderboard_markdown(board: Leaderboard, command: str | None = None) -> str:
                   f"finishes them): {names}."]  # fmt: skip
     head = (
         "| law | vessel | success [95 % CI] | settling median / p90 [s] | final max \\|e_l\\| [m] "
-        "| final max \\|e_α\\| [rad] | effort [N²s] | min sep. [m] | collisions | saturated |"
+        "| final max \\|e_α\\| [rad] | effort [N²s] | min sep. [m] | collisions | saturated "
+        "| in band, last 30 s | RMS e_l [m] / e_α [rad], last 30 s |"
     )
     ref = board.reference
     comp_head = (
         "| law | vessel | pairs | Δ success [points] | Δ time to success [s] "
-        "| Δ final max \\|e_l\\| [m] | Δ final max \\|e_α\\| [rad] | Δ effort [N²s] |"
+        "| Δ final max \\|e_l\\| [m] | Δ final max \\|e_α\\| [rad] | Δ effort [N²s] "
+        "| Δ in band (fraction) | Δ RMS e_l [m] |"
     )
     for family in [f for f in FAMILIES if f in set(frame["family"])]:
+        # Success first; where it ties (all fail, say) the score ranks the cells.
         part = frame[frame["family"] == family].sort_values(
-            ["success_rate", "settling_median_s"], ascending=[False, True], na_position="last"
-        )
+            ["success_rate", "in_band_fraction", "rms_distance_m", "settling_median_s"],
+            ascending=[False, False, True, True], na_position="last",
+        )  # fmt: skip
         lines += ["", f"## {family}: {FAMILIES[family].description}", "", head,
-                  "|" + "---|" * 10]  # fmt: skip
+                  "|" + "---|" * 12]  # fmt: skip
         for r in part.itertuples():
             lines.append(
                 f"| {r.law} | {r.vessel} "
@@ -856,7 +1048,8 @@ def leaderboard_markdown(board: Leaderboard, command: str | None = None) -> str:
                 f"| {_fmt(r.final_distance_error_m, '.3g')} "
                 f"| {_fmt(r.final_bearing_error_rad, '.3g')} | {_fmt(r.control_effort, '.3g')} "
                 f"| {_fmt(r.min_separation_m, '.2f')} | {r.collisions} "
-                f"| {_fmt(r.saturated_fraction, '.1%')} |"
+                f"| {_fmt(r.saturated_fraction, '.1%')} | {_fmt(r.in_band_fraction, '.1%')} "
+                f"| {_fmt(r.rms_distance_m, '.3g')} / {_fmt(r.rms_bearing_rad, '.3g')} |"
             )
         against = comp[comp["family"] == family]
         if against.empty:
@@ -870,7 +1063,7 @@ def leaderboard_markdown(board: Leaderboard, command: str | None = None) -> str:
             f"\\* p < {ALPHA}; time only where both runs succeeded):",
             "",
             comp_head,
-            "|" + "---|" * 8,
+            "|" + "---|" * 10,
         ]
         for r in against.itertuples():
             lines.append(

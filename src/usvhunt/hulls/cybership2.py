@@ -60,6 +60,7 @@ from .._jit import part
 from ..control.autopilot import Gains, PIDGains
 from ..errors import ConfigError, check_finite, check_positive, set_checked
 from ..parts import VesselModel, register
+from .nominal import HullScale
 from .paper import VesselParams
 
 
@@ -392,11 +393,21 @@ def heading_loop_eigenvalues(params: CyberShip2Params, heading: PIDGains, u0: fl
     return np.linalg.eigvals(a)
 
 
+#: CyberShip II's size, top speed and actuator limits: CommonOcean's
+#: ``vesselmodels/parameters_vessel_3.py`` (H. Krasowski, 2022, citing Skjetne, Smogeli &
+#: Fossen 2004 and Wondergem et al., IEEE TCST 19(2), 2011): length 1.255 m, maximum
+#: velocity 1 m/s, surge force at most 2 N, yaw moment at most 1.5 N·m.
+CYBERSHIP2_SCALE = HullScale(
+    length=1.255, top_speed=1.0, tau1_max=2.0, tau3_max=1.5,
+    source="CommonOcean vesselmodels/parameters_vessel_3.py (Skjetne et al. 2004)",
+)  # fmt: skip
+
 #: CyberShip II as a vessel part (``"cybership2"``), with its ``tuned`` gains.
 CYBERSHIP2 = register(
     VesselModel(
         "cybership2", params=CyberShip2Params, kinetics=kinetics, nominal=nominal, pack=pack,
         min_params=ROW_LENGTH, builtin=True, gains={"tuned": tuned_gains()},
+        scale=lambda params: CYBERSHIP2_SCALE,
         description="NTNU CyberShip II (1:70 supply ship), nonlinear damping, Skjetne et al. 2005",
     )
 )  # fmt: skip

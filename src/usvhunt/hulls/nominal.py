@@ -40,3 +40,23 @@ class VesselParams:
     def as_array(self) -> np.ndarray:
         """``[m11, m22, m33, d11, d22, d33]`` as the kernels take it."""
         return np.array(astuple(self), dtype=np.float64)
+
+
+@dataclass(frozen=True, kw_only=True)
+class HullScale:
+    """A hull's size, speed and actuator limits: what a benchmark family scales by.
+
+    ``length`` [m] overall length, ``top_speed`` [m/s] the speed its full surge force
+    reaches in calm water, ``tau1_max`` [N] and ``tau3_max`` [N·m] the largest surge force
+    and yaw moment its actuators give; ``source`` where the numbers come from.
+    """
+
+    length: float
+    top_speed: float
+    tau1_max: float
+    tau3_max: float
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        for name in ("length", "top_speed", "tau1_max", "tau3_max"):
+            set_checked(self, name, check_positive(name, getattr(self, name)))

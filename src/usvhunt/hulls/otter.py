@@ -41,6 +41,7 @@ from .._jit import part
 from ..control.autopilot import Gains, PIDGains, heading_gains_by_pole_placement
 from ..errors import ConfigError, check_finite, check_nonnegative, check_positive, set_checked
 from ..parts import VesselModel, register
+from .nominal import HullScale
 from .paper import VesselParams
 
 #: One knot [m/s] as Fossen's otter.py takes it (Umax = 6 · 0.5144 m/s).
@@ -440,6 +441,21 @@ def propeller_thrust(n: float, params: OtterParams) -> float:
     return k * n * abs(n)
 
 
+def hull_scale(params: OtterParams) -> HullScale:
+    """The Otter's length, top speed and actuator limits (:class:`HullScale`).
+
+    Length and top speed are Fossen's (``L``, ``Umax`` = 6 kn in otter.py); τ1_max is both
+    propellers' full forward thrust, τ3_max the moment of one ahead and one astern at the
+    lever arm (:func:`thrust_limits`).
+    """
+    fwd, rev = thrust_limits(params)
+    return HullScale(
+        length=params.length, top_speed=params.max_speed, tau1_max=2.0 * fwd,
+        tau3_max=params.propeller_offset * (fwd + rev),
+        source="Fossen's PythonVehicleSimulator otter.py (L, Umax, bollard pulls)",
+    )  # fmt: skip
+
+
 #: The Otter: Fossen's 3-DOF reduction with its propellers' limits (docs/otter.md).
 OTTER = register(
     VesselModel(
@@ -447,6 +463,6 @@ OTTER = register(
         min_params=len(ROW), builtin=True,
         description="Maritime Robotics Otter USV (2 m), Fossen's model in 3-DOF with "
         "propeller thrust limits",
-        gains={"tuned": tuned_gains()},
+        gains={"tuned": tuned_gains()}, scale=hull_scale,
     )
 )  # fmt: skip

@@ -21,7 +21,17 @@ from ..geometry.trig import sincos
 from ..parts import VesselModel, register
 
 # VesselParams lives in hulls/nominal.py (no import of the parts); named here too.
-from .nominal import VesselParams
+from .nominal import HullScale, VesselParams
+
+#: The paper's hull at its own scale. The paper gives the model's inertia and damping but
+#: no length, speed or actuator limits: the length is CyberShip II's (1.255 m; the
+#: parameters are those of a 1:70 model ship of its kind), the limits are those of the
+#: ``evasive`` built-in (τ1 = d11 · 1 m/s, so that the top speed under the linear surge
+#: drag is 1 m/s, and τ3 = 0.3 N·m), usvhunt's choice.
+PAPER_SCALE = HullScale(
+    length=1.255, top_speed=1.0, tau1_max=2.436, tau3_max=0.3,
+    source="length: CyberShip II's; limits: usvhunt's evasive built-in (the paper gives none)",
+)  # fmt: skip
 
 
 @part(inline=True)
@@ -62,6 +72,7 @@ PAPER_VESSEL = register(
     VesselModel(
         "paper", params=VesselParams, kinetics=kinetics, nominal=lambda params: params,
         pack=lambda params: params.as_array(), min_params=6, builtin=True,
+        scale=lambda params: PAPER_SCALE,
         description="diagonal M and linear D of the paper's section 4 (1:70 model ship)",
     )
 )  # fmt: skip
