@@ -87,19 +87,115 @@ def test_the_evasive_family_counts_captures_and_saturation_is_averaged():
 # --- families and specs --------------------------------------------------------------
 
 
-def test_family_scenarios_take_the_hulls_tuned_gains_and_scaled_limits():
+def test_family_scenarios_take_the_hulls_tuned_gains_and_own_limits():
     hull = Choice("vessel", "cybership2")
     sc = bm.family_scenario("limits", "paper", hull)
     assert sc.gains == preset_gains("tuned", hull) != preset_gains("tuned")
-    nominal, paper = hull.part.nominal(hull.params), VesselParams()
+    own, paper = bm.hull_scale(hull), bm.PAPER_SCALE
+    assert (own.tau1_max, own.tau3_max) == (2.0, 1.5)  # CommonOcean's CyberShip II limits
     base = BUILTINS["saturated"].limits
-    assert sc.limits.tau1 == pytest.approx(base.tau1 * nominal.d11 / paper.d11)
-    assert sc.limits.tau3 == pytest.approx(base.tau3 * nominal.d33 / paper.d33)
+    assert sc.limits.tau1 == pytest.approx(base.tau1 * 2.0 / paper.tau1_max)
+    assert sc.limits.tau3 == pytest.approx(base.tau3 * 1.5 / paper.tau3_max)
     # the paper's hull keeps the built-in's limits exactly
     assert bm.family_scenario("limits", "paper", "paper").limits == base
     eight = bm.family_scenario("hunters-8", "standoff", "paper")
     assert eight.n_hunters == 8 and eight.law.part.name == "standoff"
     assert np.allclose(np.diff(eight.slot_angles()), 2 * math.pi / 8)
+
+
+def test_a_user_hull_without_a_scale_keeps_the_paper_geometry_and_damping_scaled_limits():
+    from usvhunt.hulls.paper import kinetics
+    from usvhunt.parts import VesselModel
+
+    nominal = VesselParams(d11=2 * 2.436, d33=2 * 0.0564)
+    doubled = VesselModel("damped", params=VesselParams, kinetics=kinetics,
+                          nominal=lambda p: nominal)  # fmt: skip
+    hull = Choice("vessel", doubled)
+    own = bm.hull_scale(hull)
+    assert (own.length, own.top_speed) == (bm.PAPER_SCALE.length, bm.PAPER_SCALE.top_speed)
+    assert own.tau1_max == pytest.approx(2 * bm.PAPER_SCALE.tau1_max)
+    assert own.tau3_max == pytest.approx(2 * bm.PAPER_SCALE.tau3_max)
+
+
+def _without_name(sc):
+    from dataclasses import replace
+
+    return replace(sc, name="x", description="")
+
+
+@pytest.mark.parametrize("family", list(bm.FAMILIES))
+def test_the_paper_hulls_cells_are_the_built_ins_themselves(family):
+    """Scaling to the paper's hull changes no value: its cells run today's scenarios.
+
+    The scale factors are exactly 1 (λ_L = λ_U = 1.0, limits × 1.0), the start annulus is
+    the sweep's default; only the noisy family's band is its own (1.5 σ).
+    """
+    from dataclasses import replace
+
+    from usvhunt.scenario import scenario_data
+
+    fam = bm.FAMILIES[family]
+    assert bm.scale_factors(Choice("vessel", "paper")) == (1.0, 1.0)
+    sc = bm.family_scenario(family, "paper", "paper")
+    want = replace(BUILTINS[fam.builtin], law=Choice("law", "paper"),
+                   vessel=Choice("vessel", "paper"), gains=preset_gains("tuned"))  # fmt: skip
+    if fam.hunters is not None:
+        want = replace(want, hunters=bm._even_hunters(want, fam.hunters))
+    if fam.band == "sensing":
+        sigma, ring = want.sensing.noise, want.hunters[0].l_d
+        band = replace(want.settling, distance=1.5 * sigma, bearing=1.5 * sigma / ring)
+        want = replace(want, settling=band)
+    assert scenario_data(_without_name(sc)) == scenario_data(_without_name(want))
+    spec, _ = bm._cell_sweep(bm.Cell(family, "paper", "paper", 3, 0))
+    assert spec.initial.r_min == 1.0 and spec.initial.r_max == 10.0
+
+
+def test_the_otter_hunts_at_its_own_length_speed_and_limits():
+    otter = Choice("vessel", "otter")
+    own = bm.hull_scale(otter)
+    ll, lu = own.length / 1.255, own.top_speed / 1.0
+    assert (own.length, own.top_speed) == (2.0, 3.0864)  # Fossen's otter.py: L, 6 kn
+    sc = bm.family_scenario("sinusoidal", "paper", otter)
+    base = BUILTINS["paper-sinusoidal"]
+    assert sc.hunters[0].l_d == pytest.approx(base.hunters[0].l_d * ll)
+    assert sc.settling.distance == pytest.approx(base.settling.distance * ll)
+    assert sc.settling.bearing == base.settling.bearing
+    v, v0 = sc.invader.velocity, base.invader.velocity
+    assert (v.vx, v.ax) == pytest.approx((v0.vx * lu, v0.ax * lu))
+    assert v.wx == pytest.approx(v0.wx * lu / ll)
+    current = bm.family_scenario("current", "paper", otter).current
+    assert current.vx == pytest.approx(BUILTINS["current"].current.vx * lu)
+    evasive = bm.family_scenario("evasive", "paper", otter)
+    limits = (evasive.limits.tau1, evasive.limits.tau3)
+    assert limits == pytest.approx((own.tau1_max, own.tau3_max))
+    assert own.tau1_max == pytest.approx(2 * 119.682, abs=1e-3)
+    spec, _ = bm._cell_sweep(bm.Cell("constant", "otter", "paper", 3, 0))
+    assert (spec.initial.r_min, spec.initial.r_max) == pytest.approx((ll, 10 * ll))
+
+
+def test_the_noisy_family_judges_by_a_band_matched_to_its_sensing():
+    sc = bm.family_scenario("noisy", "paper", "paper")
+    sigma = BUILTINS["noisy-sensing"].sensing.noise
+    assert sc.settling.distance == pytest.approx(bm.SENSING_BAND * sigma) == pytest.approx(0.3)
+    assert sc.settling.bearing == pytest.approx(bm.SENSING_BAND * sigma / 3.0)
+    assert bm.family_scenario("constant", "paper", "paper").settling.distance == 0.1
+
+
+def test_a_controller_is_a_law_with_its_steering():
+    assert bm.split_controller("paper") == ("paper", "heading")
+    assert bm.split_controller("paper@course") == ("paper", "course")
+    assert bm.split_controller("my_laws:spaced@course") == ("my_laws:spaced", "course")
+    for bad in ("paper@heading", "paper@sideways", "@course"):
+        with pytest.raises(ConfigError, match="LAW@STEER"):
+            bm.split_controller(bad)
+    assert bm.family_scenario("constant", "paper@course", "paper").autopilot.steer == "course"
+    assert bm.family_scenario("constant", "paper", "paper").autopilot.steer == "heading"
+    spec = bm.BenchmarkSpec(laws=("paper", "paper@course"), vessels=("paper",),
+                            families=("constant",), runs=2)  # fmt: skip
+    assert spec.laws == ("paper", "paper@course")
+    assert "paper@course" in bm.default_spec().laws
+    assert sorted(["paper@course", "standoff", "paper"], key=lambda n: bm._order("law", n)) == [
+        "paper", "paper@course", "standoff"]  # fmt: skip
 
 
 def test_a_spec_refuses_unknown_names_and_duplicates():
@@ -306,8 +402,10 @@ def test_the_evasive_family_compares_captures_not_settling():
 
 
 def test_a_cell_folder_maps_back_to_its_part_names():
-    for ref in ("paper", "fixed-time", "my_laws:spaced", "pkg.mod:Law_2", "m:ünï+%"):
+    for ref in ("paper", "fixed-time", "my_laws:spaced", "pkg.mod:Law_2", "m:ünï+%",
+                "paper@course", "my_laws:spaced@course"):  # fmt: skip
         assert bm._unslug(bm._slug(ref)) == ref
+    assert bm._slug("paper@course") != bm._slug("paper")
 
 
 def _figures(board, tmp_path, monkeypatch):
