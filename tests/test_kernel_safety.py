@@ -255,7 +255,7 @@ def kernel_args(arrays: BatchArrays, n_steps: int, every: int, *, rows: int | No
     return dict(
         **arrays.copy()._asdict(), step0=0, n_steps=n_steps, dt=0.01, rec0=0,
         record_every=every, rec_end=n_steps, observe_first=1,
-        tol=np.array([0.1, 0.05, 0.0]), rec_hunters=np.full((r, b, n, 8), np.nan),
+        tol=np.array([0.1, 0.05, 0.0, 0.0]), rec_hunters=np.full((r, b, n, 8), np.nan),
         rec_invader=np.full((r, b, 5), np.nan), rec_signals=np.full((r, b, n, 7), np.nan),
         stats=np.zeros((b, len(STATS))), status=status,
     )  # fmt: skip

@@ -25,6 +25,7 @@ METRIC_KEYS = (
     "autopilot",
     "surge_reference",
     "derivative",
+    "steer",
     "dt",
     "t_final",
     "settling_distance_m",
@@ -58,6 +59,7 @@ METRIC_UNITS = {
     "autopilot": "",
     "surge_reference": "",
     "derivative": "",
+    "steer": "",
     "dt": "s",
     "t_final": "s",
     "settling_distance_m": "m",
@@ -102,6 +104,7 @@ METRIC_KINDS = {
     "autopilot": "string",
     "surge_reference": "string",
     "derivative": "string",
+    "steer": "string",
     "dt": "float",
     "t_final": "float",
     "settling_distance_m": "float",
@@ -377,6 +380,7 @@ def scenario_labels(scenario) -> dict[str, Any]:
         "autopilot": sc.autopilot.kind,
         "surge_reference": sc.autopilot.surge_reference,
         "derivative": sc.autopilot.derivative,
+        "steer": sc.autopilot.steer,
         "dt": sc.dt,
         "t_final": sc.t_final,
         "settling_distance_m": st.distance,
@@ -450,7 +454,7 @@ def summary_text(metrics: dict[str, Any]) -> str:
     lines = [
         f"scenario {m['scenario']} ({m['hunters']} hunters, {m['t_final']:g} s, dt {m['dt']:g} s)",
         f"  gains {m['gains']}, autopilot {m['autopilot']} (surge reference "
-        f"{m['surge_reference']}, derivative on {m['derivative']})",
+        f"{m['surge_reference']}, derivative on {m['derivative']}, steering by {m['steer']})",
         f"  settling criterion   max|e_l| < {m['settling_distance_m']:g} m and "
         f"max|e_alpha| < {m['settling_bearing_rad']:g} rad, held >= {hold:g} s",
         f"  settling time        {settle_s}",
