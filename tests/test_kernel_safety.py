@@ -52,6 +52,7 @@ from usvhunt.simulation import (
     record_steps,
     run_batch,
     scenario_arrays,
+    score_from_step,
     stack_arrays,
 )
 
@@ -419,7 +420,9 @@ def test_pieces_equal_one_call_to_the_bit(name):
     assert_bits(one, run_batch(config, arrays, **kw), (name, "timed pieces"))
     # advance() calls: the boundary is recorded at the end of one call and the start of
     # the next; each step point is observed once.
-    stepper = BatchStepper(config, arrays, dt=sc.dt, tol=kw["tol"])
+    # (with the score window run_batch counts from: the last 30 s of the n steps)
+    window = score_from_step(n, sc.dt, 30.0)
+    stepper = BatchStepper(config, arrays, dt=sc.dt, tol=kw["tol"], score_from=window)
     outs = [stepper.advance(m, record_every=7, piece_steps=5) for m in (70, 0, 1 * 7, n - 77)]
     assert stepper.step == n
     assert np.array_equal(stepper.stats, one.stats) and np.array_equal(stepper.status, one.status)

@@ -720,6 +720,7 @@ def run_batch(
         b, n = arrays.hunters.shape[:2]
         check_run_size(batch=max(b, 1), hunters=max(n, 1), n_steps=n_steps,
                        record_every=record_every)  # fmt: skip
+    check_positive("dt", dt)  # before the window is counted in steps of it
     check_positive("score_window", score_window)
     stepper = BatchStepper(
         config, arrays, dt=dt, tol=tol, score_from=score_from_step(n_steps, dt, score_window)
