@@ -1096,7 +1096,7 @@ def comparison_summary(board: Leaderboard) -> list[str]:
             p = getattr(r, f"{key}_p")
             if p is not None and math.isfinite(p) and p < ALPHA:
                 parts.append(
-                    f"{label} {getattr(r, f'{key}_shift'):+.3g} {unit} "
+                    f"{label} {getattr(r, f'{key}_shift'):+.3g}{' ' + unit if unit else ''} "
                     f"[{getattr(r, f'{key}_ci_low'):+.3g}, {getattr(r, f'{key}_ci_high'):+.3g}] "
                     f"p={p:.2g}"
                 )
