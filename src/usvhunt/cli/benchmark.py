@@ -1132,7 +1132,7 @@ def write_leaderboard(board: Leaderboard, out: str | Path, *, figures: bool) -> 
 #: Fixed colours of the built-in hulls and laws (a user part's comes from its name).
 HULL_COLORS = {"paper": "#1f77b4", "cybership2": "#ff7f0e", "otter": "#2ca02c"}
 LAW_COLORS = {"paper": "#d62728", "standoff": "#9467bd", "fixed-time": "#17becf",
-              "distributed": "#8c564b"}  # fmt: skip
+              "distributed": "#8c564b", "paper@course": "#ff9896"}  # fmt: skip
 #: Colours a user part's name is hashed onto (none of the built-ins').
 _USER_COLORS = ("#e377c2", "#7f7f7f", "#bcbd22", "#393b79", "#ad494a", "#637939",
                 "#843c39", "#e7969c", "#6b6ecf", "#000000")  # fmt: skip
