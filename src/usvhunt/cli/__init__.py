@@ -682,7 +682,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--laws",
         nargs="+",
         metavar="LAW",
-        help="hunting laws: built-in names or module:attr (default: every built-in)",
+        help="controllers: hunting laws (built-in names or module:attr, heading autopilot), "
+        "or LAW@course with the course autopilot (default: every built-in and paper@course)",
     )
     p.add_argument(
         "--vessels",
