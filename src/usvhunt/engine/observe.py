@@ -78,21 +78,20 @@ def settle(step, settled, saturated, tol, stats, status):
 
 
 @_jit.part(inline=True)
-def score(step, settled, sq_distance, sq_bearing, tol, stats):
-    """The score window's sums at step point ``step`` (:data:`~usvhunt.layout.STATS`).
+def score(settled, sq_distance, sq_bearing, stats):
+    """Add one step point of the score window to its sums (:data:`~usvhunt.layout.STATS`).
 
-    From the step ``tol[3]`` on (the first point of the last 30 s,
+    Called from the step ``tol[3]`` on (the first point of the last 30 s,
     :data:`usvhunt.simulation.metrics.SCORE_WINDOW_S`): the points counted, the points at
     which every hunter is in the settling band, and Σ e_l², Σ e_α² over the hunters
-    (``sq_distance``, ``sq_bearing``: this point's sums). The metrics divide them
-    (:func:`usvhunt.simulation.metrics.score_metrics`).
+    (``sq_distance``, ``sq_bearing``: this point's sums, taken only in the window). The
+    metrics divide them (:func:`usvhunt.simulation.metrics.score_metrics`).
     """
-    if step >= tol[3]:
-        stats[6] += 1.0
-        if settled:
-            stats[7] += 1.0
-        stats[8] += sq_distance
-        stats[9] += sq_bearing
+    stats[6] += 1.0
+    if settled:
+        stats[7] += 1.0
+    stats[8] += sq_distance
+    stats[9] += sq_bearing
 
 
 @_jit.part(inline=True)
@@ -111,8 +110,6 @@ def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
         acc[3, lane] = 1.0
         acc[4, lane] = 0.0
         acc[5, lane] = 0.0
-        acc[6, lane] = 0.0
-        acc[7, lane] = 0.0
     for i in range(n):
         for j in range(i + 1, n):
             for lane in range(n_lanes):
@@ -124,11 +121,18 @@ def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
             acc[1, lane] = max(acc[1, lane], abs(sg[5, i, lane]))
             acc[2, lane] = max(acc[2, lane], abs(sg[6, i, lane]))
             acc[5, lane] += sg[5, i, lane] * sg[5, i, lane] + sg[6, i, lane] * sg[6, i, lane]
-            acc[6, lane] += sg[0, i, lane] * sg[0, i, lane]
-            acc[7, lane] += sg[1, i, lane] * sg[1, i, lane]
             ok = abs(sg[0, i, lane]) < tol[0] and abs(sg[1, i, lane]) < tol[1]
             acc[3, lane] = acc[3, lane] if ok else 0.0
             acc[4, lane] = 1.0 if sg[N_SIGNALS, i, lane] != 0.0 else acc[4, lane]
+    window = step >= tol[3]  # the score window: its sums only there (they cost a step)
+    if window:
+        for lane in range(n_lanes):
+            acc[6, lane] = 0.0
+            acc[7, lane] = 0.0
+        for i in range(n):
+            for lane in range(n_lanes):
+                acc[6, lane] += sg[0, i, lane] * sg[0, i, lane]
+                acc[7, lane] += sg[1, i, lane] * sg[1, i, lane]
     for lane in range(n_lanes):
         if active[lane]:
             b = b0 + lane
@@ -137,7 +141,8 @@ def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
             stats[b, 2] = acc[2, lane]
             stats[b, 5] += 0.5 * acc[5, lane] if step == 0 else acc[5, lane]
             settle(step, acc[3, lane] != 0.0, acc[4, lane] != 0.0, tol, stats[b], status[b])
-            score(step, acc[3, lane] != 0.0, acc[6, lane], acc[7, lane], tol, stats[b])
+            if window:
+                score(acc[3, lane] != 0.0, acc[6, lane], acc[7, lane], stats[b])
 
 
 @_jit.part(inline=True)
@@ -188,16 +193,18 @@ def observe(step, hs, sig, saturated, tol, stats, status):
     stats[0] = math.sqrt(closest2)
     settled = True
     effort = 0.0
-    sq_distance = 0.0
-    sq_bearing = 0.0
     for i in range(n):
         stats[1] = max(stats[1], abs(sig[i, 5]))
         stats[2] = max(stats[2], abs(sig[i, 6]))
         effort += sig[i, 5] * sig[i, 5] + sig[i, 6] * sig[i, 6]
-        sq_distance += sig[i, 0] * sig[i, 0]
-        sq_bearing += sig[i, 1] * sig[i, 1]
         if not (abs(sig[i, 0]) < tol[0] and abs(sig[i, 1]) < tol[1]):
             settled = False
     stats[5] += 0.5 * effort if step == 0 else effort  # the trapezoid's half weight at t = 0
     settle(step, settled, saturated, tol, stats, status)
-    score(step, settled, sq_distance, sq_bearing, tol, stats)
+    if step >= tol[3]:  # the score window: its sums only there (they cost a step)
+        sq_distance = 0.0
+        sq_bearing = 0.0
+        for i in range(n):
+            sq_distance += sig[i, 0] * sig[i, 0]
+            sq_bearing += sig[i, 1] * sig[i, 1]
+        score(settled, sq_distance, sq_bearing, stats)
