@@ -101,12 +101,12 @@ def test_parallel_lanes_in_pieces_equal_the_per_scenario_kernel():
 
 def test_lanes_advanced_in_pieces_equal_one_call():
     config, arrays, dt = random_batch("paper-constant", 11, seed=2)
-    one = BatchStepper(config, arrays, dt=dt)
+    one = BatchStepper(config, arrays, dt=dt, score_from=100)
     whole = one.advance(250, lanes=True)
-    pieces = BatchStepper(config, arrays, dt=dt)
+    pieces = BatchStepper(config, arrays, dt=dt, score_from=100)
     for _ in range(5):
         last = pieces.advance(50, lanes=True)
-    row = BatchStepper(config, arrays, dt=dt)
+    row = BatchStepper(config, arrays, dt=dt, score_from=100)
     for _ in range(5):
         row_last = row.advance(50, lanes=False)
     assert np.array_equal(whole.final.hunters, last.final.hunters)

@@ -174,7 +174,8 @@ def test_stepping_in_pieces_equals_one_run():
         sc = dataclasses.replace(usvhunt.get_scenario(name).with_gains("tuned"), t_final=6.0)
         arrays = scenario_arrays(sc)
         whole = run_batch(sc.kernel_config(), arrays, dt=sc.dt, n_steps=600, record_every=None)
-        stepper = BatchStepper(sc.kernel_config(), arrays, dt=sc.dt)
+        # the score window run_batch counts (the last 30 s: the whole 6 s run, from step 0)
+        stepper = BatchStepper(sc.kernel_config(), arrays, dt=sc.dt, score_from=0)
         for n in (1, 99, 250, 250):
             out = stepper.advance(n)
         assert stepper.step == 600 and math.isclose(out.time[-1], 6.0)
