@@ -53,6 +53,7 @@ from usvhunt.simulation import (
     record_steps,
     run_batch,
     scenario_arrays,
+    score_from_step,
     stack_arrays,
 )
 
@@ -256,7 +257,7 @@ def kernel_args(arrays: BatchArrays, n_steps: int, every: int, *, rows: int | No
     return dict(
         **arrays.copy()._asdict(), step0=0, n_steps=n_steps, dt=0.01, rec0=0,
         record_every=every, rec_end=n_steps, observe_first=1,
-        tol=np.array([0.1, 0.05, 0.0]), rec_hunters=np.full((r, b, n, 8), np.nan),
+        tol=np.array([0.1, 0.05, 0.0, 0.0]), rec_hunters=np.full((r, b, n, 8), np.nan),
         rec_invader=np.full((r, b, 5), np.nan), rec_signals=np.full((r, b, n, 7), np.nan),
         stats=np.zeros((b, len(STATS))), status=status,
     )  # fmt: skip
@@ -440,7 +441,9 @@ def test_pieces_equal_one_call_to_the_bit(name):
     assert_bits(one, run_batch(config, arrays, **kw), (name, "timed pieces"))
     # advance() calls: the boundary is recorded at the end of one call and the start of
     # the next; each step point is observed once.
-    stepper = BatchStepper(config, arrays, dt=sc.dt, tol=kw["tol"])
+    # (with the score window run_batch counts from: the last 30 s of the n steps)
+    window = score_from_step(n, sc.dt, 30.0)
+    stepper = BatchStepper(config, arrays, dt=sc.dt, tol=kw["tol"], score_from=window)
     outs = [stepper.advance(m, record_every=7, piece_steps=5) for m in (70, 0, 1 * 7, n - 77)]
     assert stepper.step == n
     assert np.array_equal(stepper.stats, one.stats) and np.array_equal(stepper.status, one.status)

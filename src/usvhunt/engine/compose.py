@@ -63,17 +63,23 @@ def _law_control(options: AutopilotOptions):
     """The paper's inner loop: the autopilot tracks the hunting law's desired velocity."""
     autopilot = make_autopilot(options)
 
-    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i):
-        return autopilot(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal)
+    def control(
+        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal, inputs, i
+    ):  # fmt: skip
+        return autopilot(
+            psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal
+        )  # fmt: skip
 
-    key = f"law-{options.kind}-{options.surge_reference}-{options.derivative}"
+    key = f"law-{options.key}"
     return _jit.part(control, key=key, inline=True)
 
 
 def _reference_control(options: AutopilotOptions):
     """PID tracking of external surge and heading references ``inputs = (u_ref, ψ_ref)``."""
 
-    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i):
+    def control(
+        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal, inputs, i
+    ):  # fmt: skip
         u_ref, psi_ref = inputs[i, 0], inputs[i, 1]
         tau1, tau3, e_u, e_psi = pid_track(
             psi, u, v, r, z_u, z_psi, u_ref, 0.0, psi_ref, 0.0, gains, nominal, False
@@ -86,7 +92,9 @@ def _reference_control(options: AutopilotOptions):
 def _force_control(options: AutopilotOptions):
     """External surge force and yaw moment ``inputs = (τ1, τ3)``; integrators stay at 0."""
 
-    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i):
+    def control(
+        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal, inputs, i
+    ):  # fmt: skip
         u_d = vdx * c + vdy * s
         v_d = -vdx * s + vdy * c
         return inputs[i, 0], inputs[i, 1], 0.0, 0.0, u_d, v_d, atan2(vdy, vdx)
@@ -98,11 +106,15 @@ def _residual_control(options: AutopilotOptions):
     """The law's inner loop with ``inputs = (δu, δψ)`` added to its desired speed and course."""
     autopilot = make_autopilot(options)
 
-    def control(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i):
+    def control(
+        psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal, inputs, i
+    ):  # fmt: skip
         vdx, vdy, adx, ady = apply_residual(vdx, vdy, adx, ady, inputs[i, 0], inputs[i, 1])
-        return autopilot(psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal)
+        return autopilot(
+            psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal
+        )  # fmt: skip
 
-    key = f"residual-{options.kind}-{options.surge_reference}-{options.derivative}"
+    key = f"residual-{options.key}"
     return _jit.part(control, key=key, inline=True)
 
 
@@ -122,6 +134,8 @@ def make_drive(config: KernelConfig):
     cay).
     """
     compensate = config.current == "compensated"
+    # The course autopilot reads the ground velocity in body axes; the others never do.
+    course = config.autopilot.steer == "course"
     control = _CONTROLS[config.control](config.autopilot)
     limit = config.option("limits").part("limit")
     actuate = config.option("faults").part("actuate")
@@ -137,9 +151,15 @@ def make_drive(config: KernelConfig):
             vdy -= current[1]
             adx -= current[2]
             ady -= current[3]
+        if course:  # build-time constant: (u, v) plus the current in body axes
+            ug = u + current[0] * c + current[1] * s
+            vg = v - current[0] * s + current[1] * c
+        else:
+            ug, vg = u, v
         tau1, tau3, e_u, e_psi, u_d, v_d, psi_d = control(
-            psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, gains, nominal, inputs, i
-        )
+            psi, c, s, u, v, r, z_u, z_psi, vdx, vdy, adx, ady, ug, vg, gains, nominal,
+            inputs, i,
+        )  # fmt: skip
         tau1, tau3, e_u, e_psi, saturated = limit(
             tau1, tau3, e_u, e_psi, env[LIMITS], env[LIMITS + 1]
         )

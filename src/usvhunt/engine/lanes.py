@@ -52,10 +52,10 @@ LANES = 128
 #: (:data:`~usvhunt.layout.TARGET`), then the current (:data:`~usvhunt.layout.FLOW`).
 _SEEN_TARGET, _SEEN_FLOW = 0, N_TARGET
 N_SEEN = N_TARGET + N_FLOW
-#: Rows of the per-lane accumulator ``acc``: :func:`~.observe.observe_lanes`' scratch (6),
+#: Rows of the per-lane accumulator ``acc``: :func:`~.observe.observe_lanes`' scratch (8),
 #: whose first two rows also serve, after it, the path length of the step and the flags
 #: of the divergence screen.
-_N_ACC, _ACC_PATH, _ACC_SCREEN = 6, 0, 1
+_N_ACC, _ACC_PATH, _ACC_SCREEN = 8, 0, 1
 
 
 def make_block_rates(config: KernelConfig):

@@ -1,10 +1,10 @@
 """Observers: what the kernels record and accumulate at every step point, both layouts.
 
 Recording (:func:`record`, rows by :func:`record_row`), the online metrics (closest
-separation, peak inputs, settling and capture bookkeeping: :func:`observe`,
-:func:`settle`) and the path length (:func:`path`). The ``*_lanes`` variants do the same
-operations in the same order across the lanes of a block (vectorised), so both kernels give
-the same numbers to the bit.
+separation, peak inputs, settling and capture bookkeeping, the score window:
+:func:`observe`, :func:`settle`, :func:`score`) and the path length (:func:`path`). The
+``*_lanes`` variants do the same operations in the same order across the lanes of a block
+(vectorised), so both kernels give the same numbers to the bit.
 """
 
 from __future__ import annotations
@@ -78,11 +78,28 @@ def settle(step, settled, saturated, tol, stats, status):
 
 
 @_jit.part(inline=True)
+def score(settled, sq_distance, sq_bearing, stats):
+    """Add one step point of the score window to its sums (:data:`~usvhunt.layout.STATS`).
+
+    Called from the step ``tol[3]`` on (the first point of the last 30 s,
+    :data:`usvhunt.simulation.metrics.SCORE_WINDOW_S`): the points counted, the points at
+    which every hunter is in the settling band, and Σ e_l², Σ e_α² over the hunters
+    (``sq_distance``, ``sq_bearing``: this point's sums, taken only in the window). The
+    metrics divide them (:func:`usvhunt.simulation.metrics.score_metrics`).
+    """
+    stats[6] += 1.0
+    if settled:
+        stats[7] += 1.0
+    stats[8] += sq_distance
+    stats[9] += sq_bearing
+
+
+@_jit.part(inline=True)
 def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
     """:func:`observe` for the lanes of a block, the same operations in the same order.
 
     ``xs`` (8, N, L) states, ``sg`` (8, N, L) signals and saturation flags, ``acc``
-    (6, L) scratch; the accumulations run across lanes (vectorised), the settling
+    (8, L) scratch; the accumulations run across lanes (vectorised), the settling
     bookkeeping per active lane.
     """
     n, n_lanes = xs.shape[1], xs.shape[2]
@@ -107,6 +124,15 @@ def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
             ok = abs(sg[0, i, lane]) < tol[0] and abs(sg[1, i, lane]) < tol[1]
             acc[3, lane] = acc[3, lane] if ok else 0.0
             acc[4, lane] = 1.0 if sg[N_SIGNALS, i, lane] != 0.0 else acc[4, lane]
+    window = step >= tol[3]  # the score window: its sums only there (they cost a step)
+    if window:
+        for lane in range(n_lanes):
+            acc[6, lane] = 0.0
+            acc[7, lane] = 0.0
+        for i in range(n):
+            for lane in range(n_lanes):
+                acc[6, lane] += sg[0, i, lane] * sg[0, i, lane]
+                acc[7, lane] += sg[1, i, lane] * sg[1, i, lane]
     for lane in range(n_lanes):
         if active[lane]:
             b = b0 + lane
@@ -115,6 +141,8 @@ def observe_lanes(step, xs, sg, tol, stats, status, b0, active, acc):
             stats[b, 2] = acc[2, lane]
             stats[b, 5] += 0.5 * acc[5, lane] if step == 0 else acc[5, lane]
             settle(step, acc[3, lane] != 0.0, acc[4, lane] != 0.0, tol, stats[b], status[b])
+            if window:
+                score(acc[3, lane] != 0.0, acc[6, lane], acc[7, lane], stats[b])
 
 
 @_jit.part(inline=True)
@@ -149,6 +177,8 @@ def path(sixth, ks, stats):
 def observe(step, hs, sig, saturated, tol, stats, status):
     """Online metrics at a step point: separation, peak inputs, effort, settling, capture.
 
+    And the score window's sums (:func:`score`).
+
     The effort sum adds Σ_i (τ1² + τ3²) of this step point, half of it at t = 0
     (:data:`~usvhunt.layout.STATS`; :func:`usvhunt.simulation.metrics.control_effort` takes half of
     the last point off: the trapezoid rule of ∫ Σ_i (τ1² + τ3²) dt).
@@ -171,3 +201,10 @@ def observe(step, hs, sig, saturated, tol, stats, status):
             settled = False
     stats[5] += 0.5 * effort if step == 0 else effort  # the trapezoid's half weight at t = 0
     settle(step, settled, saturated, tol, stats, status)
+    if step >= tol[3]:  # the score window: its sums only there (they cost a step)
+        sq_distance = 0.0
+        sq_bearing = 0.0
+        for i in range(n):
+            sq_distance += sig[i, 0] * sig[i, 0]
+            sq_bearing += sig[i, 1] * sig[i, 1]
+        score(settled, sq_distance, sq_bearing, stats)
