@@ -28,7 +28,7 @@ Outputs, written into ``--out`` whole or not at all (:func:`usvhunt.output.atomi
 (the maps as tables), ``map.json`` (what ran) and one figure per axis and law,
 ``map-AXIS-LAW.png`` (:func:`map_figure`): one row of heat maps per hull, success rate and
 score on one fixed 0–100 % colour scale, and the median final error in settling bands.
-docs/failure-maps.md shows the maps of the built-in laws and what they say.
+docs/benchmark.md#failure-maps shows the maps of the built-in laws and what they say.
 """
 
 from __future__ import annotations
@@ -321,7 +321,7 @@ def run_scores(frame: Any) -> np.ndarray:
     return np.clip(hold, 0.0, SCORE_WINDOW_S) / SCORE_WINDOW_S
 
 
-#: The columns of ``cells.parquet``, with their meaning (docs/failure-maps.md repeats them).
+#: The columns of ``cells.parquet``, with their meaning (docs/benchmark.md#failure-maps repeats them).
 CELL_COLUMNS = {
     "axis": "the map's y axis (AXES)",
     "vessel": "vessel part",
@@ -722,7 +722,7 @@ def add_arguments(p: Any) -> None:
         help="failure maps instead of the leaderboard: success and score over "
         "invader speed / top speed against AXIS, one of "
         + ", ".join(AXES)
-        + " (docs/failure-maps.md); --runs default 40",
+        + " (docs/benchmark.md#failure-maps); --runs default 40",
     )
     p.add_argument(
         "--speeds",
