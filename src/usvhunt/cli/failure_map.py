@@ -321,7 +321,7 @@ def run_scores(frame: Any) -> np.ndarray:
     return np.clip(hold, 0.0, SCORE_WINDOW_S) / SCORE_WINDOW_S
 
 
-#: The columns of ``cells.parquet``, with their meaning (docs/benchmark.md#failure-maps repeats them).
+#: The columns of ``cells.parquet``, with their meaning (repeated in docs/benchmark.md).
 CELL_COLUMNS = {
     "axis": "the map's y axis (AXES)",
     "vessel": "vessel part",
