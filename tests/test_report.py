@@ -163,11 +163,13 @@ def test_report_renders_in_headless_chromium(result, report_html, tmp_path):
     page.feed(dom.stdout)
     assert FIGURE_IDS | {"metrics", "animation", "scenario-toml"} <= page.ids
     assert page.rows == 1 + len(METRIC_KEYS)
-    assert 'data-decoded="5"' in dom.stdout  # 4 figures and the animation were decoded
+    # every figure and the animation were decoded
+    assert f'data-decoded="{len(FIGURE_IDS) + 1}"' in dom.stdout
     widths = [int(w) for w in re.search(r'data-widths="([0-9,]+)"', dom.stdout)[1].split(",")]
     column = int(re.search(r'data-column="([0-9]+)"', dom.stdout)[1])
-    # The four figures are laid out across the text column (1024 px of 1056 with padding).
-    assert column > 900 and all(w >= 0.95 * column for w in widths[:4]), (widths, column)
+    # The figures are laid out across the text column (1024 px of 1056 with padding).
+    figures = len(FIGURE_IDS)
+    assert column > 900 and all(w >= 0.95 * column for w in widths[:figures]), (widths, column)
     with Image.open(shot) as img:
         pixels = np.asarray(img.convert("RGB"))
     assert pixels.shape[:2] == (2600, 1200)
