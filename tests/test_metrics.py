@@ -16,6 +16,7 @@ import pytest
 
 import usvhunt
 from usvhunt.errors import ConfigError
+from usvhunt.layout import STATS, STATUS, TOL
 from usvhunt.simulation.metrics import (
     METRIC_KEYS,
     METRIC_KINDS,
@@ -117,11 +118,15 @@ def kernel_bookkeeping(e_l: np.ndarray, e_a: np.ndarray, hold: float, sat=None):
     hs = np.zeros((n, 8))
     hs[:, 0] = 3.0 * np.arange(n)  # hunters 3 m apart
     sig = np.zeros((n, 7))
-    stats = np.zeros(5)
+    # Rows of the kernel's own widths: the kernel writes every column of them (numba does
+    # not check bounds, so a shorter row would be written past its end).
+    stats = np.zeros(len(STATS))
     stats[0] = np.inf
-    status = np.zeros(6, dtype=np.int64)
+    status = np.zeros(len(STATUS), dtype=np.int64)
     status[3:] = -1
-    tol = np.array([0.1, 0.05, round(hold / DT)], dtype=float)
+    tol = np.zeros(len(TOL))
+    # the settling band, the hold in steps, and the score window from the first step
+    tol[:] = 0.1, 0.05, round(hold / DT), 0
     for k in range(steps):
         sig[:, 0], sig[:, 1] = e_l[k], e_a[k]
         observe(k, hs, sig, bool(sat[k]) if sat is not None else False, tol, stats,
