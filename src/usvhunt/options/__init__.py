@@ -20,14 +20,39 @@ the registry: a new module here is a new option (docs/extending.md, "Add an opti
 from __future__ import annotations
 
 import importlib
+import math
 import pkgutil
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
+import numpy as np
+
 from ..errors import ConfigError
 from ..parts import Option
+
+
+def harmonic_bins(
+    seed: int, lo: float, hi: float, n: int, density: Callable[[np.ndarray], np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A seeded sum of harmonics of a spectrum: ``(amplitude, s, phase)``, each shape (n,).
+
+    [lo, hi] is cut into n equal bins of the variable s; component i carries its bin's
+    share exactly, a_i²/2 = ∫_bin density(s) ds (Simpson's rule on 65 points), at an s drawn
+    uniformly inside the bin, with a uniform phase, both from
+    ``numpy.random.default_rng(seed)`` (the sea of :mod:`.waves`, in ω; the gusts of
+    :mod:`.wind`, in log f).
+    """
+    rng = np.random.default_rng(seed)
+    width = (hi - lo) / n
+    s = lo + (np.arange(n) + rng.uniform(0.0, 1.0, n)) * width
+    phase = rng.uniform(0.0, 2.0 * math.pi, n)
+    grid = lo + width * (np.arange(n)[:, None] + np.linspace(0.0, 1.0, 65)[None])
+    simpson = np.ones(65)
+    simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
+    share = density(grid) @ simpson * (width / 64.0 / 3.0)
+    return np.sqrt(2.0 * share), s, phase
 
 
 @dataclass(frozen=True, eq=False)

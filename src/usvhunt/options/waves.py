@@ -64,7 +64,7 @@ from ..errors import (
     set_checked,
 )
 from ..parts import Option
-from . import OptionKind
+from . import OptionKind, harmonic_bins
 
 #: Gravity [m/s²] and sea water density [kg/m³] (DNV-RP-C205 §2).
 G, RHO = 9.81, 1025.0
@@ -155,17 +155,8 @@ class Waves:
         inside the bin, with a uniform phase; both from ``numpy.random.default_rng(seed)``.
         So the realised m0 = Σ a_i²/2 is the band's, for every seed.
         """
-        rng = np.random.default_rng(self.seed)
-        n = self.components
         lo, hi = (f * self.omega_p for f in BAND)
-        width = (hi - lo) / n
-        omega = lo + (np.arange(n) + rng.uniform(0.0, 1.0, n)) * width
-        phase = rng.uniform(0.0, 2.0 * math.pi, n)
-        grid = lo + width * (np.arange(n)[:, None] + np.linspace(0.0, 1.0, 65)[None])
-        simpson = np.ones(65)
-        simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
-        energy = self.spectrum(grid) @ simpson * (width / 64.0 / 3.0)
-        amplitude = np.sqrt(2.0 * energy)
+        amplitude, omega, phase = harmonic_bins(self.seed, lo, hi, self.components, self.spectrum)
         return np.stack([amplitude, omega, phase], axis=-1)
 
     def elevation(self, x: float, y: float, t: np.ndarray) -> np.ndarray:

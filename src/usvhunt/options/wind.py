@@ -52,7 +52,7 @@ from ..errors import (
     set_checked,
 )
 from ..parts import Option
-from . import OptionKind
+from . import OptionKind, harmonic_bins
 
 #: Air density [kg/m³] (Fossen 2021 §10.1.1, at 20 °C).
 RHO_AIR = 1.224
@@ -151,18 +151,13 @@ class Wind:
         bin's variance b_i²/2 = ∫_bin S df (Simpson's rule in log f on 65 points), at a
         frequency drawn uniformly in log f inside the bin, with a uniform phase.
         """
-        rng = np.random.default_rng(self.seed)
-        n = self.components
         lo, hi = math.log(self.f_min), math.log(self.f_max)
-        width = (hi - lo) / n
-        f = np.exp(lo + (np.arange(n) + rng.uniform(0.0, 1.0, n)) * width)
-        phase = rng.uniform(0.0, 2.0 * math.pi, n)
-        grid = lo + width * (np.arange(n)[:, None] + np.linspace(0.0, 1.0, 65)[None])
-        simpson = np.ones(65)
-        simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
-        # ∫ S df = ∫ S(e^s) e^s ds
-        variance = (self.spectrum(np.exp(grid)) * np.exp(grid)) @ simpson * (width / 64.0 / 3.0)
-        return np.stack([np.sqrt(2.0 * variance), f, phase], axis=-1)
+
+        def density(s):  # ∫ S df = ∫ S(e^s) e^s ds
+            return self.spectrum(np.exp(s)) * np.exp(s)
+
+        amplitude, log_f, phase = harmonic_bins(self.seed, lo, hi, self.components, density)
+        return np.stack([amplitude, np.exp(log_f), phase], axis=-1)
 
     def gust(self, t: np.ndarray) -> np.ndarray:
         """V_g(t) [m/s], the realised gust at times ``t`` [s] (zero without gusts)."""
