@@ -516,3 +516,19 @@ def _sigint_left_as_it_was():
     yield
     after = _sigint_state()
     assert after == before, f"SIGINT changed by this test: {before} -> {after}"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Give SIGINT back its default if the suite was started with it ignored or blocked.
+
+    A process started in the background from a non-interactive shell (``cmd &``) inherits
+    SIGINT ignored (POSIX), and passes that on to every subprocess: the Ctrl-C tests would
+    then each wait out their timeouts and fail. Python's own handler here (the xdist
+    workers run this too) makes the subprocesses start with the default disposition.
+    """
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})

@@ -32,7 +32,9 @@ def test_engine_equals_the_plain_python_loop(parallel, lanes):
     out = run_batch(KernelConfig(), arrays, dt=0.01, n_steps=steps, record_every=None,
                     parallel=parallel, threads=2 if parallel else None, lanes=lanes)  # fmt: skip
     inputs = baseline.paper_constant_inputs()
-    for b in range(arrays.batch):
+    # With lanes, the first, a middle and the last scenario of the block (test_lanes.py
+    # checks every lane against the per-scenario kernel to the bit; the Python loop is slow).
+    for b in range(0, arrays.batch, 4 if lanes else 1):
         inputs["hunters"] = arrays.hunters[b].tolist()
         ref = np.array(baseline.run_scenario(n_steps=steps, **inputs))
         np.testing.assert_allclose(out.final.hunters[b], ref, rtol=0, atol=1e-9)

@@ -98,26 +98,45 @@ def test_no_import_cycle_between_the_packages_modules():
 @pytest.mark.slow
 def test_every_module_imports_in_a_fresh_interpreter():
     """Each module imported first, in an interpreter where no other module of the package was
-    imported before (only the parent packages, as Python imports them), finishes importing."""
+    imported before (only the parent packages, as Python imports them), finishes importing.
+
+    Python imports ``usvhunt`` itself before any of its modules, always in the same order, so
+    a module that ``import usvhunt`` loads is imported first only in that one order: it is
+    covered by importing the package. Every other module is imported first on its own.
+    """
     names = [n for n in MODULES if not n.endswith("__main__")]  # those run the CLI
     code = textwrap.dedent(
         f"""
         import importlib, sys
-        failed = []
-        for name in {names!r}:
+
+        def forget():
             for loaded in [m for m in sys.modules if m == "usvhunt" or m.startswith("usvhunt.")]:
                 del sys.modules[loaded]
+
+        failed = []
+        try:
+            importlib.import_module("usvhunt")
+        except Exception as exc:
+            failed.append(f"usvhunt: {{type(exc).__name__}}: {{exc}}")
+        by_package = set(sys.modules)
+        rest = [name for name in {names!r} if name not in by_package]
+        for name in rest:
+            forget()
             try:
                 importlib.import_module(name)
             except Exception as exc:
                 failed.append(f"{{name}}: {{type(exc).__name__}}: {{exc}}")
+        print(len(rest))
         print("\\n".join(failed))
         """
     )
     out = subprocess.run(
         [sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True, check=True
     )
-    assert out.stdout.strip() == ""
+    count, _, failed = out.stdout.partition("\n")
+    assert failed.strip() == ""
+    # the modules the package does not load: the command line, environments, sweeps, ...
+    assert 10 < int(count) < len(names), count
 
 
 def test_modules_are_in_packages_by_kind():
@@ -235,3 +254,21 @@ def test_the_speed_baseline_ships_in_the_package():
     baseline = load_baseline()
     assert Path(baseline.__file__).resolve().is_relative_to(PACKAGE)
     assert baseline.vehicle_steps_per_s(5) > 0
+
+
+def test_importing_the_package_compiles_nothing():
+    """``import usvhunt`` builds the built-in scenarios but runs no compiled code: numba's
+    first dispatch costs about a second, which ``usvhunt --help``, an error message or any
+    script that only reads scenarios would pay for nothing."""
+    code = textwrap.dedent(
+        """
+        import gc
+        from numba.core.dispatcher import Dispatcher
+        import usvhunt
+        compiled = sorted({d.py_func.__qualname__ for d in gc.get_objects()
+                           if isinstance(d, Dispatcher) and d.overloads})
+        print("\\n".join(compiled))
+        """
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""

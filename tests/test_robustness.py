@@ -148,3 +148,16 @@ def test_a_vessel_whose_nominal_raises_is_one_error_line_in_run(tmp_path, capsys
     assert len(err) == 1, err
     assert err[0].startswith("usvhunt: error: vessel 'uv_nom:hull': nominal(VesselParams(")
     assert err[0].endswith(") raised ValueError: no diagonal model for this hull")
+
+
+def test_a_kernel_numba_will_not_cache_runs_with_numbas_warning(tmp_path):
+    # Unoptimised (NUMBA_OPT=0), numba refuses to cache the kernels ("uses dynamic
+    # globals") and warns naming the source file: the run goes on uncached, the same.
+    env = _env(NUMBA_CACHE_DIR=str(tmp_path / "cache"), NUMBA_OPT="0")
+    proc = _python(_MAIN, *RUN, "--out", str(tmp_path / "run"), env=env, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "Cannot cache compiled function" in proc.stderr
+    usual = _python(_MAIN, *RUN, "--out", str(tmp_path / "usual"), env=_env(), cwd=tmp_path)
+    assert usual.returncode == 0, usual.stderr
+    assert _metrics(tmp_path / "run") == _metrics(tmp_path / "usual")

@@ -243,7 +243,9 @@ def test_a_user_part_that_raises_is_one_cli_line_and_writes_nothing(folder, caps
 def test_a_user_part_that_raises_in_a_threaded_vector_env_is_the_same_error(module_dir):
     from usvhunt.envs import HuntingVectorEnv
 
-    env = HuntingVectorEnv(128, base(law=Choice("law", "safety_mod:raising")), threads=2)
+    # 16 sub-envs on two threads: the per-scenario parallel kernel (the parallel lane
+    # kernel's raise is the (True, True) case above, at a fraction of a compile less).
+    env = HuntingVectorEnv(16, base(law=Choice("law", "safety_mod:raising")), threads=2)
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     with pytest.raises(ConfigError, match=r"raised ValueError in the kernel \(law safety_mod"):

@@ -255,9 +255,12 @@ def test_disabled_mode_resets_by_mask_and_clocks_apart_stay_exact():
 
 def test_lane_kernel_with_clocks_apart_matches_the_per_scenario_kernel():
     # 128 sub-envs (one lane block) with masked resets at three different steps: the lane
-    # kernel integrates held rows' law and sensing samples too, which must not leak.
+    # kernel integrates held rows' law and sensing samples too, which must not leak. On one
+    # thread: the parallel lane kernel runs the same blocks (test_lanes.py checks it to the
+    # bit) and costs twice the compile time.
     sc, b = short(), 128
-    cores = [BatchCore(sc, NOISY, batch=b, autoreset=AutoresetMode.DISABLED, lanes=lanes)
+    cores = [BatchCore(sc, NOISY, batch=b, autoreset=AutoresetMode.DISABLED, lanes=lanes,
+                       threads=1)
              for lanes in (True, False)]  # fmt: skip
     assert [c.lanes for c in cores] == [True, False]
     rng = np.random.default_rng(4)

@@ -173,6 +173,9 @@ class _DigestLocator(_CacheLocator):
 
     def __init__(self, inner: _CacheLocator) -> None:
         self._inner = inner
+        # numba names the source file in its "cannot cache" warning (a part that uses
+        # a large global array, say); without it that warning is an AttributeError.
+        self._py_file = getattr(inner, "_py_file", "<unknown>")
 
     def digest(self) -> str:
         """The digest naming the directory."""

@@ -322,11 +322,26 @@ PARTS = {
 }
 
 
+def _boxes(obstacles: Obstacles) -> list[tuple[float, float, float, float]]:
+    """Each obstacle's bounding box (x_min, y_min, x_max, y_max) [m]."""
+    boxes = [(cx - r, cy - r, cx + r, cy + r) for cx, cy, r in obstacles.circles]
+    for poly in obstacles.polygons:
+        xs, ys = [v[0] for v in poly], [v[1] for v in poly]
+        boxes.append((min(xs), min(ys), max(xs), max(ys)))
+    return boxes
+
+
 def _check(obstacles: Obstacles, scenario) -> None:
     """No hunter starts inside an obstacle."""
     if not obstacles.active:
         return
+    boxes = _boxes(obstacles)
     for i, h in enumerate(scenario.hunters):
+        # Only a start inside some bounding box asks the compiled distance: a scenario
+        # built at import (the built-ins) then calls no compiled code, which would cost
+        # every `import usvhunt` numba's first dispatch (about a second).
+        if not any(x0 <= h.x <= x1 and y0 <= h.y <= y1 for x0, y0, x1, y1 in boxes):
+            continue
         d = float(obstacles.signed_distance(h.x, h.y))
         if d < 0.0:
             raise ConfigError(
