@@ -10,6 +10,7 @@ derived here from the parts, and nowhere else.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any, Literal, NamedTuple, get_args
 
 from .. import options
@@ -87,7 +88,7 @@ class KernelConfig:
         """The option parts this configuration names, in :data:`OPTIONS` order."""
         return tuple(self.option(k) for k in OPTIONS)
 
-    @property
+    @cached_property  # asked on every call of a run; the fields never change
     def covering(self) -> KernelConfig:
         """The configuration whose kernel runs this one (itself where no option is covered).
 
@@ -98,7 +99,7 @@ class KernelConfig:
         general = {k: o.covered_by for k in OPTIONS if (o := self.option(k)).covered_by}
         return replace(self, **general) if general else self
 
-    @property
+    @cached_property
     def parts(self) -> tuple[HuntingLaw | VesselModel | InvaderMotion | Option, ...]:
         """Every part of the composition: law, vessel, invader, then the options."""
         return (self.law, self.vessel, self.invader, *self.options())
@@ -108,7 +109,7 @@ class KernelConfig:
         """The invader part's name (its reference for a user part)."""
         return self.invader.key
 
-    @property
+    @cached_property
     def builtin(self) -> bool:
         """Whether every part is built in (none comes from a user's module)."""
         return all(getattr(p, "builtin", True) for p in self.parts)

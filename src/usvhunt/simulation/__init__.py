@@ -28,6 +28,7 @@ import operator
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import cache
 from time import perf_counter
 from typing import Any
 
@@ -341,11 +342,17 @@ _FINITE = ("hunters", "invader", "vessel", "nominal", "slots", "law", "gains", "
            "inputs", "env", "noise")  # fmt: skip
 
 
+@cache
 def _env_infinite() -> np.ndarray:
-    """Columns of the environment row that may be +inf (the options' ``env_infinite``)."""
-    return np.array(
+    """Columns of the environment row that may be +inf (the options' ``env_infinite``).
+
+    Built once (the options are fixed at import) and read-only.
+    """
+    mask = np.array(
         [e in k.env_infinite for k in option_kinds().values() for e in k.env], dtype=bool
     )
+    mask.setflags(write=False)
+    return mask
 
 
 def _first_bad(name: str, a: np.ndarray, bad: np.ndarray) -> ConfigError:
