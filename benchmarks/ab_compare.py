@@ -4,8 +4,9 @@
     mv /tmp/old/src/usvhunt /tmp/old/usvhunt_old
     python benchmarks/ab_compare.py /tmp/old --batch 1 --steps 10000 --rounds 15
 
-Both versions run the same randomised paper-constant batch, alternately, and the best CPU
-time (``time.process_time``) of each is kept, so a busy machine slows both alike. Prints
+Both versions run the same randomised paper-constant batch, alternately (the first of each
+round swapped every round), and the best CPU time (``time.process_time``) of each is kept,
+so a busy machine slows both alike. Prints
 vehicle-steps/s of each, their ratio, and whether the final states are bit-identical.
 """
 
@@ -69,8 +70,11 @@ def main() -> None:
         sim.run_batch(config, arr, n_steps=1, **kw)  # compile or load
     best = dict.fromkeys(impls, np.inf)
     finals = {}
-    for _ in range(args.rounds):
-        for name, (sim, config, arr) in impls.items():
+    for k in range(args.rounds):
+        # Each round swaps which version goes first: the first slot of a round runs a few
+        # per cent faster on this machine (an A/A run showed it), which would bias the ratio.
+        for name in list(impls) if k % 2 == 0 else list(impls)[::-1]:
+            sim, config, arr = impls[name]
             t0 = time.process_time()
             out = sim.run_batch(config, arr, n_steps=args.steps, **kw)
             best[name] = min(best[name], time.process_time() - t0)
