@@ -128,7 +128,7 @@ def test_the_paper_hulls_cells_are_the_built_ins_themselves(family):
     """Scaling to the paper's hull changes no value: its cells run today's scenarios.
 
     The scale factors are exactly 1 (λ_L = λ_U = 1.0, limits × 1.0), the start annulus is
-    the sweep's default; only the noisy family's band is its own (1.5 σ).
+    the sweep's default; only the noisy and bearing-only families' bands are their own.
     """
     from dataclasses import replace
 
@@ -145,6 +145,10 @@ def test_the_paper_hulls_cells_are_the_built_ins_themselves(family):
         sigma, ring = want.sensing.noise, want.hunters[0].l_d
         band = replace(want.settling, distance=1.5 * sigma, bearing=1.5 * sigma / ring)
         want = replace(want, settling=band)
+    elif fam.band != "hull":  # a band in metres (bearing-only's)
+        ring = min(h.l_d for h in want.hunters)
+        want = replace(want, settling=replace(want.settling, distance=fam.band,
+                                              bearing=fam.band / ring))  # fmt: skip
     assert scenario_data(_without_name(sc)) == scenario_data(_without_name(want))
     spec, _ = bm._cell_sweep(bm.Cell(family, "paper", "paper", 3, 0))
     assert spec.initial.r_min == 1.0 and spec.initial.r_max == 10.0

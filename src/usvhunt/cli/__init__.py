@@ -635,8 +635,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="vessel models: built-in names or module:attr (default: every built-in)",
     )
     p.add_argument("--scenarios", nargs="+", metavar="FAMILY",
-                   help="scenario families (default: all of constant, sinusoidal, evasive, "
-                   "current, noisy, limits, hunters-8)")  # fmt: skip
+                   help="scenario families (default: constant, sinusoidal, evasive, "
+                   "current, noisy, limits, hunters-8; the group 'default' names these); "
+                   "the sea's: waves, wind, obstacles, faults, bearing-only (the group "
+                   "'sea' names these five)")  # fmt: skip
     p.add_argument("--runs", type=_positive_int,
                    help="runs per cell (default: 200)")  # fmt: skip
     p.add_argument("--seed", type=_nonnegative_int, help="root seed (default: 0)")

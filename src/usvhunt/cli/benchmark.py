@@ -66,12 +66,17 @@ COLLISION_M = 1.0
 class Family:
     """A scenario family: a built-in, possibly with another number of hunters.
 
-    ``success`` names what counts as a success: ``"settled"`` (the settling criterion held
-    to the end for its hold time) or ``"captured"`` (an evasive invader held in the ring).
+    ``success`` names what counts as a success (:data:`SUCCESS`): ``"settled"`` (the
+    settling criterion held to the end for its hold time), ``"captured"`` (an evasive
+    invader held in the ring), ``"reformed"`` (after a hunter is lost, the hunters left
+    settled on their new slots: the faults option's ``reformed``, timed from the loss) or
+    ``"clear"`` (settled, and no hunter ever inside an obstacle).
     ``band``: ``"hull"`` (the built-in's settling band, its distance in hull lengths) or
     ``"sensing"``: a band matched to the sensing noise σ, :data:`SENSING_BAND` σ in
     distance and :data:`SENSING_BAND` σ / l_d in bearing (a band below the noise of the
-    invader's estimate measures the sensor, not the controller).
+    invader's estimate measures the sensor, not the controller); or a number: that band's
+    distance [m] on the paper hull (× λ_L on another), its bearing that distance over the
+    slot radius.
     """
 
     name: str
@@ -79,14 +84,33 @@ class Family:
     description: str
     hunters: int | None = None
     success: str = "settled"
-    band: str = "hull"
+    band: str | float = "hull"
+
+
+#: What counts as a success in a family (:class:`Family`): the boolean column of a run
+#: and its time column [s] (``settled_clear`` is derived from a run's settling and its
+#: obstacle contacts, :func:`with_success`).
+SUCCESS = {
+    "settled": ("settled", "settling_time_s"),
+    "captured": ("captured", "capture_time_s"),
+    "reformed": ("reformed", "reform_time_s"),
+    "clear": ("settled_clear", "settling_time_s"),
+}
 
 
 #: The ``"sensing"`` band of a family, in units of the sensing noise σ (:class:`Family`).
 SENSING_BAND = 1.5
 
 
-#: The families of the leaderboard, in its order.
+#: The band [m] of the ``bearing-only`` family on the paper hull: the noisy family's 1.5 σ
+#: for the bearing-only track's own error, σ ≈ 0.21 m per axis (the median final estimate
+#: error over 40 runs of the paper law, 0.25 m, is 1.18 σ for a circular Gaussian error;
+#: docs/benchmark.md).
+BEARING_BAND = 0.3
+
+
+#: The families of the leaderboard, in its order: the default ones (:data:`DEFAULT_FAMILIES`)
+#: and the sea's (:data:`FAMILY_GROUPS` ``"sea"``).
 FAMILIES: dict[str, Family] = {
     f.name: f
     for f in (
@@ -107,8 +131,45 @@ FAMILIES: dict[str, Family] = {
         ),
         Family("limits", "saturated", "actuator limits with anti-windup"),
         Family("hunters-8", "paper-constant", "eight hunters, constant invader", hunters=8),
+        Family("waves", "waves", "constant invader in a JONSWAP beam sea (H_s 0.03 m, T_p 1 s)"),
+        Family("wind", "wind", "constant invader in a 3 m/s beam wind with Harris gusts"),
+        Family(
+            "obstacles",
+            "obstacles",
+            "constant invader past an island and a breakwater; settled and no contact",
+            success="clear",
+        ),
+        Family(
+            "faults",
+            "lost-hunter",
+            "four hunters, one lost at 80 s; the three left re-form",
+            success="reformed",
+        ),
+        Family(
+            "bearing-only",
+            "bearing-only",
+            "invader seen by bearing only (30 m, ±90°), GNSS-like own pose; band 0.3 m",
+            band=BEARING_BAND,
+        ),
     )
 }
+
+#: The families a benchmark runs when none is named.
+DEFAULT_FAMILIES = ("constant", "sinusoidal", "evasive", "current", "noisy", "limits",
+                    "hunters-8")  # fmt: skip
+#: Names that stand for several families in a list of families (``--scenarios sea``).
+FAMILY_GROUPS = {
+    "default": DEFAULT_FAMILIES,
+    "sea": ("waves", "wind", "obstacles", "faults", "bearing-only"),
+}
+
+
+def expand_families(names: Sequence[str]) -> tuple[str, ...]:
+    """``names`` with each group of :data:`FAMILY_GROUPS` replaced by its families."""
+    out: list[str] = []
+    for name in names:
+        out += FAMILY_GROUPS.get(name, (name,))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -155,10 +216,10 @@ class BenchmarkSpec:
 
 
 def default_spec(runs: int = 200, seed: int = 0) -> BenchmarkSpec:
-    """Every built-in law (and :data:`DEFAULT_EXTRA`), vessel and family."""
+    """Every built-in law (and :data:`DEFAULT_EXTRA`) and vessel, :data:`DEFAULT_FAMILIES`."""
     return BenchmarkSpec(
         laws=(*builtin_names("law"), *DEFAULT_EXTRA), vessels=tuple(builtin_names("vessel")),
-        families=tuple(FAMILIES), runs=runs, seed=seed,
+        families=DEFAULT_FAMILIES, runs=runs, seed=seed,
     )  # fmt: skip
 
 
@@ -235,14 +296,117 @@ def scale_factors(vessel: Choice) -> tuple[float, float]:
     return own.length / PAPER_SCALE.length, own.top_speed / PAPER_SCALE.top_speed
 
 
-def scale_scenario(sc: Scenario, ll: float, lu: float) -> Scenario:
+#: How :func:`scale_scenario` scales each field of the sea options, by option and field:
+#: one class per field (every field of the option's parameters, numeric or not; the tests
+#: check that the table names each one). The rule of each class is in :data:`SCALE_RULES`.
+OPTION_SCALES: dict[str, dict[str, str]] = {
+    "waves": {
+        "hs": "length", "tp": "period", "direction": "angle", "gamma": "dimensionless",
+        "components": "dimensionless", "seed": "dimensionless", "drift": "dimensionless",
+        "length": "hull", "beam": "hull",
+    },
+    "wind": {
+        "speed": "speed", "direction": "angle", "gusts": "dimensionless",
+        "kappa": "dimensionless", "scale": "length", "components": "dimensionless",
+        "f_min": "rate", "f_max": "rate", "seed": "dimensionless", "cx": "dimensionless",
+        "cy": "dimensionless", "cn": "dimensionless", "frontal_area": "hull",
+        "lateral_area": "hull", "length": "hull",
+    },
+    "obstacles": {"circles": "length", "polygons": "length", "margin": "length",
+                  "gamma": "rate"},
+    "faults": {
+        "lost": "dimensionless", "lost_time": "time", "lost_window": "time",
+        "degraded": "dimensionless", "thrust_scale": "dimensionless", "yaw_limit": "moment",
+        "dropout": "time", "dropout_mode": "dimensionless", "seed": "dimensionless",
+    },
+    "sensing": {
+        "kind": "dimensionless", "period": "time", "noise": "sensor", "process_noise": "sensor",
+        "seed": "dimensionless", "range": "length", "fov": "angle", "bearing_noise": "angle",
+        "pose_noise": "length", "heading_noise": "angle", "cue_noise": "length",
+    },
+}  # fmt: skip
+
+#: The rule of each class of :data:`OPTION_SCALES`.
+SCALE_RULES = {
+    "length": "× λ_L",
+    "speed": "× λ_U",
+    "rate": "× λ_U/λ_L",
+    "period": "× λ_L/λ_U (the period of a process: a length over a speed)",
+    "moment": "× the hull's own τ3_max over the paper hull's (like the limits)",
+    "time": "kept (a time of the run's schedule, like dt, t_final and the hold)",
+    "angle": "kept",
+    "dimensionless": "kept (factors, coefficients, counts, indices, seeds, flags, kinds)",
+    "hull": "kept (the hull's own windage or wave box; None, as in every built-in: "
+    "each hull's own table)",
+    "sensor": "kept (the Kalman fixes' σ and q: the same sensor on every hull)",
+}
+
+
+def _times(value: Any, factor: float) -> Any:
+    """``value`` × ``factor``: a number, or every number of nested tuples; None kept."""
+    if value is None:
+        return None
+    if isinstance(value, tuple | list):
+        return tuple(_times(v, factor) for v in value)
+    return value * factor
+
+
+def scale_factor(rule: str, ll: float, lu: float, moment: float = 1.0) -> float:
+    """The factor of a class of :data:`OPTION_SCALES` (1.0 where it is kept)."""
+    if rule not in SCALE_RULES:
+        raise ConfigError(f"scale class {rule!r}: choose from {', '.join(SCALE_RULES)}")
+    return {"length": ll, "speed": lu, "rate": lu / ll, "period": ll / lu,
+            "moment": moment}.get(rule, 1.0)  # fmt: skip
+
+
+def scale_option(name: str, params: Any, ll: float, lu: float, moment: float = 1.0) -> Any:
+    """The option ``name``'s ``params`` with each field scaled by its :data:`OPTION_SCALES` class.
+
+    A field whose factor is 1.0 is not touched (so λ_L = λ_U = 1 gives ``params`` itself).
+    """
+    table = OPTION_SCALES[name]
+    changed = {}
+    for field, rule in table.items():
+        factor = scale_factor(rule, ll, lu, moment)
+        if factor != 1.0 and getattr(params, field) is not None:
+            changed[field] = _times(getattr(params, field), factor)
+    return replace(params, **changed) if changed else params
+
+
+def scale_scenario(sc: Scenario, ll: float, lu: float, moment: float = 1.0) -> Scenario:
     """``sc`` with its lengths × ``ll``, speeds × ``lu`` and rates × ``lu``/``ll``.
 
     Lengths: hunter and invader positions, slot radii l_d, the settling band's distance,
     the safety radius. Speeds: the invader's velocity (or top speed), the current, the
     hunters' initial velocities. Rates: the invader's and the current's frequencies, the
-    ring rate. Times (dt, t_final, the hold) and angles are kept. With ``ll`` = ``lu`` = 1
-    (the paper's hull) every value is the built-in's to the bit.
+    ring rate. Times (dt, t_final, the hold) and angles are kept.
+
+    The sea options, field by field as :data:`OPTION_SCALES` classes them
+    (:func:`scale_option`; ``moment`` is the factor on yaw moments, the hull's own τ3_max
+    over the paper hull's):
+
+    - waves: H_s × λ_L; T_p × λ_L/λ_U, a time that is a length over a speed (so the peak
+      frequency is a rate, × λ_U/λ_L, and the encounter with the hull's own dynamics is
+      kept); the direction kept. The wavelength g T_p²/2π scales by (λ_L/λ_U)², the hull's
+      length only under Froude similarity (λ_U = √λ_L), and the loads come from each hull's
+      own box (its length, beam and mass), so H_s in hull lengths is kept, the load over
+      the hull's thrust is not.
+    - wind: the mean speed × λ_U (the wind in the hull's speeds: the apparent wind's angle
+      at a given hull speed fraction is kept), the Harris length scale × λ_L and the gust
+      band [f_min, f_max] × λ_U/λ_L (the gusts' frequencies in the hull's rates); the loads
+      ½ ρ_a V² C A come from each hull's own projected areas and coefficients, so the wind
+      force over the hull's own thrust is not kept.
+    - obstacles: circle centres and radii, polygon vertices and the margin × λ_L; the
+      barrier's decay rate γ × λ_U/λ_L.
+    - faults: the loss time, window and dropout interval kept like every time; the
+      degraded hunter's yaw-moment limit × ``moment``; thrust scale and indices kept.
+    - sensing: the range, the own-position noise σ_p and the cue's σ_0 × λ_L; the field of
+      view, bearing and heading noise (angles) and the fix period (a time) kept; the Kalman
+      fixes' σ and q kept (the ``noisy`` and ``evasive`` families' sensor is the same on
+      every hull, their bands set in metres).
+
+    With ``ll`` = ``lu`` = ``moment`` = 1 (the paper's hull) every value is the built-in's to
+    the bit.
     """
     rate = lu / ll
     hunters = tuple(
@@ -258,10 +422,12 @@ def scale_scenario(sc: Scenario, ll: float, lu: float) -> Scenario:
     safety = sc.safety
     if safety.radius is not None:
         safety = replace(safety, radius=safety.radius * ll)
+    options = {name: scale_option(name, getattr(sc, name), ll, lu, moment)
+               for name in OPTION_SCALES}  # fmt: skip
     return replace(
         sc, hunters=hunters, invader=invader, current=current, safety=safety,
         settling=replace(sc.settling, distance=sc.settling.distance * ll),
-        ring_rate=sc.ring_rate * rate,
+        ring_rate=sc.ring_rate * rate, **options,
     )  # fmt: skip
 
 
@@ -309,14 +475,17 @@ def family_scenario(
     if fam.hunters is not None:
         sc = replace(sc, hunters=_even_hunters(sc, fam.hunters))
     ll, lu = scale_factors(vessel)
-    sc = scale_scenario(sc, ll, lu)
+    sc = scale_scenario(sc, ll, lu, moment=hull_scale(vessel).tau3_max / PAPER_SCALE.tau3_max)
     if sc.limits.active:
         sc = replace(sc, limits=scaled_limits(sc.limits, vessel))
+    ring = min(h.l_d for h in sc.hunters)
     if fam.band == "sensing":
         sigma = sc.sensing.noise
-        ring = min(h.l_d for h in sc.hunters)
         sc = replace(sc, settling=replace(sc.settling, distance=SENSING_BAND * sigma,
                                           bearing=SENSING_BAND * sigma / ring))  # fmt: skip
+    elif fam.band != "hull":
+        band = float(fam.band) * ll  # ring is already in the hull's lengths
+        sc = replace(sc, settling=replace(sc.settling, distance=band, bearing=band / ring))
     return sc
 
 
@@ -683,6 +852,20 @@ def run_benchmark(
 # --------------------------------------------------------------------------------------
 # The leaderboard.
 
+#: The leaderboard's columns of the options' own metrics (null in a cell without the option):
+#: column → (heading in leaderboard.md, format, meaning). The Markdown table of a family
+#: shows those its cells have.
+OPTION_COLUMNS = {
+    "obstacle_clearance_m": ("least clearance [m]", ".3f",
+                             "least obstacle clearance of any hunter in any run"),
+    "obstacle_contact_runs": ("runs with contact", ".0f",
+                              "runs in which a hunter was ever inside an obstacle"),
+    "estimate_error_rms_m": ("estimate error RMS [m]", ".3g",
+                             "median over runs of the invader estimate's RMS error"),
+    "estimate_error_final_m": ("final estimate error [m]", ".3g",
+                               "median over runs of the invader estimate's final error"),
+}  # fmt: skip
+
 #: The leaderboard's columns, with their meaning (docs/benchmark.md repeats them).
 COLUMNS = {
     "family": "scenario family (FAMILIES)",
@@ -711,7 +894,7 @@ COLUMNS = {
     "every hunter in the success band (a diverged run counts 0)",
     "rms_distance_m": "median over runs of the RMS of e_l over the hunters and the last 30 s",
     "rms_bearing_rad": "median over runs of the RMS of e_α over the hunters and the last 30 s",
-}
+} | {column: text for column, (_, _, text) in OPTION_COLUMNS.items()}
 
 #: The per-run score columns of a cell's runs (metrics.score_metrics), by leaderboard column.
 SCORES = {
@@ -721,14 +904,28 @@ SCORES = {
 }
 
 
+def with_success(frame: Any) -> Any:
+    """A cell's runs table with ``settled_clear`` (the ``"clear"`` success) where it can be had.
+
+    ``settled_clear``: settled and no obstacle contact (``obstacle_contacts`` 0); only on a
+    table that has ``obstacle_contacts``. Other tables are returned as they are.
+    """
+    if "obstacle_contacts" not in frame.columns or "settled_clear" in frame.columns:
+        return frame
+    contacts = frame["obstacle_contacts"].to_numpy(dtype=float, na_value=np.nan)
+    settled = frame["settled"].fillna(False).astype(bool).to_numpy()
+    return frame.assign(settled_clear=settled & (contacts == 0))
+
+
 def _time_to_success(frame: Any, family: Family) -> np.ndarray:
-    """Per run: the settling (or capture) time [s], ∞ where it did not happen."""
-    if family.success == "captured":
-        column, ok = frame["capture_time_s"], frame["captured"].fillna(False)
-    else:
-        column, ok = frame["settling_time_s"], frame["settled"]
-    t = column.to_numpy(dtype=float, na_value=np.nan)
-    return np.where(ok.astype(bool).to_numpy() & np.isfinite(t), t, np.inf)
+    """Per run: the time to success [s] (:data:`SUCCESS`), ∞ where it did not happen."""
+    success, time = SUCCESS[family.success]
+    frame = with_success(frame)
+    if success not in frame.columns:  # e.g. a faults cell whose runs diverged before the loss
+        return np.full(len(frame), np.inf)
+    ok = frame[success].astype("boolean").fillna(False).astype(bool).to_numpy()
+    t = frame[time].to_numpy(dtype=float, na_value=np.nan)
+    return np.where(ok & np.isfinite(t), t, np.inf)
 
 
 def _quantile(t: np.ndarray, q: float) -> float | None:
@@ -775,6 +972,8 @@ def cell_row(
     low, high = wilson_interval(successes, runs)
     sep = frame["min_separation_m"].to_numpy(dtype=float, na_value=np.nan)
     saturated = _finite(frame, "saturated_fraction")  # empty without limits
+    clearance = _finite(frame, "obstacle_clearance_m") if "obstacle_clearance_m" in frame else ()
+    contacts = _finite(frame, "obstacle_contacts") if "obstacle_contacts" in frame else ()
     return {
         "family": family,
         "vessel": vessel,
@@ -800,13 +999,20 @@ def cell_row(
         if SCORES["rms_distance_m"] in frame.columns else None,
         "rms_bearing_rad": _median(frame, SCORES["rms_bearing_rad"])
         if SCORES["rms_bearing_rad"] in frame.columns else None,
+        "obstacle_clearance_m": float(np.min(clearance)) if len(clearance) else None,
+        "obstacle_contact_runs": int((np.asarray(contacts) > 0).sum()) if len(contacts) else None,
+        "estimate_error_rms_m": _median(frame, "estimate_error_rms_m")
+        if "estimate_error_rms_m" in frame.columns else None,
+        "estimate_error_final_m": _median(frame, "estimate_error_final_m")
+        if "estimate_error_final_m" in frame.columns else None,
     }  # fmt: skip
 
 
 def _runs_frame(out: str | Path, cell: Cell) -> Any:
     import pandas as pd
 
-    return pd.read_parquet(cell_dir(out, cell.family, cell.vessel, cell.law) / "runs.parquet")
+    frame = pd.read_parquet(cell_dir(out, cell.family, cell.vessel, cell.law) / "runs.parquet")
+    return with_success(frame)
 
 
 def _finished(out: str | Path, cell: Cell) -> bool:
@@ -881,10 +1087,8 @@ COMPARISON_COLUMNS = {
 
 
 def _success_columns(family: str) -> tuple[str, str]:
-    """The success column and time-to-success column of a family's runs."""
-    if FAMILIES[family].success == "captured":
-        return "captured", "capture_time_s"
-    return "settled", "settling_time_s"
+    """The success column and time-to-success column of a family's runs (:data:`SUCCESS`)."""
+    return SUCCESS[FAMILIES[family].success]
 
 
 def compare_cells(frames: dict[Cell, Any], reference: str = "paper") -> Any:
@@ -1023,9 +1227,13 @@ def leaderboard_markdown(board: Leaderboard, command: str | None = None) -> str:
             ["success_rate", "in_band_fraction", "rms_distance_m", "settling_median_s"],
             ascending=[False, False, True, True], na_position="last",
         )  # fmt: skip
-        lines += ["", f"## {family}: {FAMILIES[family].description}", "", head,
-                  "|" + "---|" * 12]  # fmt: skip
+        # The option metrics the family's cells have (obstacle clearance, estimate error).
+        extra = [c for c in OPTION_COLUMNS if c in part.columns and part[c].notna().any()]
+        lines += ["", f"## {family}: {FAMILIES[family].description}", "",
+                  head + "".join(f" {OPTION_COLUMNS[c][0]} |" for c in extra),
+                  "|" + "---|" * (12 + len(extra))]  # fmt: skip
         for r in part.itertuples():
+            option_cells = "".join(f" {_fmt(getattr(r, c), OPTION_COLUMNS[c][1])} |" for c in extra)
             lines.append(
                 f"| {r.law} | {r.vessel} "
                 f"| {rate_text(r.successes, r.runs, r.success_ci_low, r.success_ci_high)} "
@@ -1035,6 +1243,7 @@ def leaderboard_markdown(board: Leaderboard, command: str | None = None) -> str:
                 f"| {_fmt(r.min_separation_m, '.2f')} | {r.collisions} "
                 f"| {_fmt(r.saturated_fraction, '.1%')} | {_fmt(r.in_band_fraction, '.1%')} "
                 f"| {_fmt(r.rms_distance_m, '.3g')} / {_fmt(r.rms_bearing_rad, '.3g')} |"
+                + option_cells
             )
         against = comp[comp["family"] == family]
         if against.empty:
@@ -1123,7 +1332,8 @@ _USER_COLORS = ("#e377c2", "#7f7f7f", "#bcbd22", "#393b79", "#ad494a", "#637939"
                 "#843c39", "#e7969c", "#6b6ecf", "#000000")  # fmt: skip
 #: One marker per family, fixed by name.
 FAMILY_MARKERS = {"constant": "o", "sinusoidal": "s", "evasive": "D", "current": "^",
-                  "noisy": "v", "limits": "P", "hunters-8": "X"}  # fmt: skip
+                  "noisy": "v", "limits": "P", "hunters-8": "X", "waves": "<", "wind": ">",
+                  "obstacles": "h", "faults": "*", "bearing-only": "p"}  # fmt: skip
 
 
 def part_color(kind: str, name: str) -> str:
@@ -1235,8 +1445,7 @@ def leaderboard_figures(board: Leaderboard, out: str | Path) -> list[Path]:
             if name == "settling":  # from 0 up, also where nothing settles (all bars 0)
                 ax.set_ylim(0.0, max(ax.get_ylim()[1], 1.0))
             ax.set_xticks(x, laws, rotation=20, fontsize=8)
-            success = "captured" if FAMILIES[family].success == "captured" else "settled"
-            ax.set_title(f"{family} ({success})", fontsize=9)
+            ax.set_title(f"{family} ({FAMILIES[family].success})", fontsize=9)
             ax.set_ylabel(what, fontsize=8)
         for ax in list(axes.flat)[len(families) :]:
             ax.axis("off")
@@ -1326,7 +1535,8 @@ def spec_from_args(
 ) -> BenchmarkSpec:
     """A :class:`BenchmarkSpec` from the command line.
 
-    None: every built-in law, vessel or family; 200 runs, seed 0, :data:`COLLISION_M`.
+    None: every built-in law and vessel, :data:`DEFAULT_FAMILIES`; 200 runs, seed 0,
+    :data:`COLLISION_M`. A family name of :data:`FAMILY_GROUPS` stands for its families.
     """
     runs = 200 if runs is None else runs
     seed = 0 if seed is None else seed
@@ -1335,7 +1545,7 @@ def spec_from_args(
     return BenchmarkSpec(
         laws=tuple(laws) if laws else default.laws,
         vessels=tuple(vessels) if vessels else default.vessels,
-        families=tuple(families) if families else default.families,
+        families=expand_families(families) if families else default.families,
         runs=runs, seed=seed, collision_m=collision_m,
     )  # fmt: skip
 
