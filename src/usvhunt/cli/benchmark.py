@@ -31,6 +31,11 @@ or extends it with more laws, hulls or families (only the new cells run); a call
 would recompute an existing cell with other runs or another seed is refused, naming the
 cell; :func:`run_benchmark` with no spec rebuilds the leaderboard from the cells there.
 docs/benchmark.md holds a measured leaderboard and what it says.
+
+The default families (:data:`DEFAULT_FAMILIES`) are the leaderboard's; five more put the
+hunt to sea (waves, wind, obstacles, a lost hunter, bearing-only sensing; the group
+``"sea"`` of :data:`FAMILY_GROUPS`), each option scaled to the hull field by field
+(:data:`OPTION_SCALES`).
 """
 
 from __future__ import annotations
