@@ -141,14 +141,12 @@ def test_the_paper_hulls_cells_are_the_built_ins_themselves(family):
                    vessel=Choice("vessel", "paper"), gains=preset_gains("tuned"))  # fmt: skip
     if fam.hunters is not None:
         want = replace(want, hunters=bm._even_hunters(want, fam.hunters))
-    if fam.band == "sensing":
-        sigma, ring = want.sensing.noise, want.hunters[0].l_d
+    if fam.band == "sensing":  # the invader's fixes' σ, or (bearing-only) the own pose's
+        sensing = want.sensing
+        sigma = sensing.pose_noise if sensing.kind == "bearing" else sensing.noise
+        ring = want.hunters[0].l_d
         band = replace(want.settling, distance=1.5 * sigma, bearing=1.5 * sigma / ring)
         want = replace(want, settling=band)
-    elif fam.band != "hull":  # a band in metres (bearing-only's)
-        ring = min(h.l_d for h in want.hunters)
-        want = replace(want, settling=replace(want.settling, distance=fam.band,
-                                              bearing=fam.band / ring))  # fmt: skip
     assert scenario_data(_without_name(sc)) == scenario_data(_without_name(want))
     spec, _ = bm._cell_sweep(bm.Cell(family, "paper", "paper", 3, 0))
     assert spec.initial.r_min == 1.0 and spec.initial.r_max == 10.0

@@ -179,14 +179,18 @@ def test_the_faults_family_succeeds_by_re_forming_timed_from_the_loss():
     assert bm.cell_row(failed, "faults", "paper", "paper", 1.0, 0)["successes"] == 0
 
 
-def test_the_bearing_only_family_judges_by_its_band_in_hull_lengths():
+def test_the_bearing_only_family_judges_by_a_band_of_its_own_pose_noise():
     paper = bm.family_scenario("bearing-only", "paper", "paper")
-    assert paper.settling.distance == bm.BEARING_BAND == 0.3
-    assert paper.settling.bearing == pytest.approx(0.3 / 3.0)
+    sigma = BUILTINS["bearing-only"].sensing.pose_noise
+    assert sigma == 0.5 and BUILTINS["bearing-only"].sensing.noise == 0.0
+    assert paper.settling.distance == pytest.approx(1.5 * sigma) == pytest.approx(0.75)
+    assert paper.settling.bearing == pytest.approx(0.75 / 3.0)
     otter = bm.family_scenario("bearing-only", "paper", OTTER)
     ll = 2.0 / 1.255
-    assert otter.settling.distance == pytest.approx(0.3 * ll)
-    assert otter.settling.bearing == pytest.approx(0.3 / 3.0)  # band and ring both × λ_L
+    assert otter.settling.distance == pytest.approx(0.75 * ll)  # σ_p × λ_L
+    assert otter.settling.bearing == pytest.approx(0.75 / 3.0)  # band and ring both × λ_L
+    # the noisy family keeps the invader's fixes' σ
+    assert bm.family_scenario("noisy", "paper", "paper").settling.distance == pytest.approx(0.3)
 
 
 def test_the_leaderboard_shows_the_option_metrics_of_a_family():

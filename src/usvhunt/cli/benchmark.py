@@ -77,11 +77,11 @@ class Family:
     settled on their new slots: the faults option's ``reformed``, timed from the loss) or
     ``"clear"`` (settled, and no hunter ever inside an obstacle).
     ``band``: ``"hull"`` (the built-in's settling band, its distance in hull lengths) or
-    ``"sensing"``: a band matched to the sensing noise σ, :data:`SENSING_BAND` σ in
-    distance and :data:`SENSING_BAND` σ / l_d in bearing (a band below the noise of the
-    invader's estimate measures the sensor, not the controller); or a number: that band's
-    distance [m] on the paper hull (× λ_L on another), its bearing that distance over the
-    slot radius.
+    ``"sensing"``: a band matched to the noise σ of the position fixes the law is given,
+    :data:`SENSING_BAND` σ in distance and :data:`SENSING_BAND` σ / l_d in bearing (a band
+    below the noise the sensing passes on measures the sensor, not the controller): the
+    invader's fixes' σ with ``kind = "kalman"``, the hunters' own GNSS-like σ_p with
+    ``kind = "bearing"`` (:func:`sensing_sigma`).
     """
 
     name: str
@@ -89,7 +89,7 @@ class Family:
     description: str
     hunters: int | None = None
     success: str = "settled"
-    band: str | float = "hull"
+    band: str = "hull"
 
 
 #: What counts as a success in a family (:class:`Family`): the boolean column of a run
@@ -107,11 +107,13 @@ SUCCESS = {
 SENSING_BAND = 1.5
 
 
-#: The band [m] of the ``bearing-only`` family on the paper hull: the noisy family's 1.5 σ
-#: for the bearing-only track's own error, σ ≈ 0.21 m per axis (the median final estimate
-#: error over 40 runs of the paper law, 0.25 m, is 1.18 σ for a circular Gaussian error;
-#: docs/benchmark.md).
-BEARING_BAND = 0.3
+def sensing_sigma(sensing: Any) -> float:
+    """σ [m] of the position fixes a law is given: the invader's (``"kalman"``), or its own.
+
+    ``"bearing"``: the own position's GNSS-like σ_p (the invader is seen by bearing only,
+    so the only position fix is the hunter's own); ``"truth"``: 0.
+    """
+    return sensing.pose_noise if sensing.kind == "bearing" else sensing.noise
 
 
 #: The families of the leaderboard, in its order: the default ones (:data:`DEFAULT_FAMILIES`)
@@ -153,8 +155,8 @@ FAMILIES: dict[str, Family] = {
         Family(
             "bearing-only",
             "bearing-only",
-            "invader seen by bearing only (30 m, ±90°), GNSS-like own pose; band 0.3 m",
-            band=BEARING_BAND,
+            "invader seen by bearing only (30 m, ±90°), own pose σ 0.5 m; band 1.5 σ",
+            band="sensing",
         ),
     )
 }
@@ -483,14 +485,11 @@ def family_scenario(
     sc = scale_scenario(sc, ll, lu, moment=hull_scale(vessel).tau3_max / PAPER_SCALE.tau3_max)
     if sc.limits.active:
         sc = replace(sc, limits=scaled_limits(sc.limits, vessel))
-    ring = min(h.l_d for h in sc.hunters)
     if fam.band == "sensing":
-        sigma = sc.sensing.noise
+        sigma = sensing_sigma(sc.sensing)  # already in the hull's lengths (× λ_L)
+        ring = min(h.l_d for h in sc.hunters)
         sc = replace(sc, settling=replace(sc.settling, distance=SENSING_BAND * sigma,
                                           bearing=SENSING_BAND * sigma / ring))  # fmt: skip
-    elif fam.band != "hull":
-        band = float(fam.band) * ll  # ring is already in the hull's lengths
-        sc = replace(sc, settling=replace(sc.settling, distance=band, bearing=band / ring))
     return sc
 
 
