@@ -1337,7 +1337,7 @@ _USER_COLORS = ("#e377c2", "#7f7f7f", "#bcbd22", "#393b79", "#ad494a", "#637939"
 #: One marker per family, fixed by name.
 FAMILY_MARKERS = {"constant": "o", "sinusoidal": "s", "evasive": "D", "current": "^",
                   "noisy": "v", "limits": "P", "hunters-8": "X", "waves": "<", "wind": ">",
-                  "obstacles": "h", "faults": "*", "bearing-only": "p"}  # fmt: skip
+                  "obstacles": "h", "faults": "*", "bearing-only": "d"}  # fmt: skip
 
 
 def part_color(kind: str, name: str) -> str:
