@@ -128,7 +128,7 @@ def test_the_paper_hulls_cells_are_the_built_ins_themselves(family):
     """Scaling to the paper's hull changes no value: its cells run today's scenarios.
 
     The scale factors are exactly 1 (λ_L = λ_U = 1.0, limits × 1.0), the start annulus is
-    the sweep's default; only the noisy family's band is its own (1.5 σ).
+    the sweep's default; only the noisy and bearing-only families' bands are their own.
     """
     from dataclasses import replace
 
@@ -141,8 +141,10 @@ def test_the_paper_hulls_cells_are_the_built_ins_themselves(family):
                    vessel=Choice("vessel", "paper"), gains=preset_gains("tuned"))  # fmt: skip
     if fam.hunters is not None:
         want = replace(want, hunters=bm._even_hunters(want, fam.hunters))
-    if fam.band == "sensing":
-        sigma, ring = want.sensing.noise, want.hunters[0].l_d
+    if fam.band == "sensing":  # the invader's fixes' σ, or (bearing-only) the own pose's
+        sensing = want.sensing
+        sigma = sensing.pose_noise if sensing.kind == "bearing" else sensing.noise
+        ring = want.hunters[0].l_d
         band = replace(want.settling, distance=1.5 * sigma, bearing=1.5 * sigma / ring)
         want = replace(want, settling=band)
     assert scenario_data(_without_name(sc)) == scenario_data(_without_name(want))
