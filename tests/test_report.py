@@ -139,6 +139,7 @@ def run_chromium(tmp_path, *args):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=True)
 
 
+@pytest.mark.slow  # a browser in a subprocess
 @pytest.mark.skipif(
     chromium() is None, reason="Debian's chromium is not installed (.ci/run installs it)"
 )

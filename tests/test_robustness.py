@@ -13,6 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 RUN = ["run", "paper-constant", "--no-figures"]
 
 
@@ -51,6 +53,7 @@ def _metrics(out: Path) -> dict:
     return json.loads((out / "metrics.json").read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow  # compiles cold in a subprocess, by design
 def test_kernels_compile_uncached_when_no_cache_directory_is_writable(tmp_path):
     # A shared read-only install: the package's __pycache__ unusable, HOME read-only
     # (here: both under a regular file), NUMBA_CACHE_DIR unset.
@@ -73,6 +76,7 @@ def test_kernels_compile_uncached_when_no_cache_directory_is_writable(tmp_path):
     assert metrics["final_distance_error_m"] is not None
 
 
+@pytest.mark.slow  # compiles cold in a subprocess, by design
 def test_a_corrupt_cache_entry_is_moved_aside_and_recompiled(tmp_path):
     cache = tmp_path / "cache"
     env = _env(NUMBA_CACHE_DIR=str(cache))
@@ -150,6 +154,7 @@ def test_a_vessel_whose_nominal_raises_is_one_error_line_in_run(tmp_path, capsys
     assert err[0].endswith(") raised ValueError: no diagonal model for this hull")
 
 
+@pytest.mark.slow  # compiles cold in a subprocess, by design
 def test_a_kernel_numba_will_not_cache_runs_with_numbas_warning(tmp_path):
     # Unoptimised (NUMBA_OPT=0), numba refuses to cache the kernels ("uses dynamic
     # globals") and warns naming the source file: the run goes on uncached, the same.
