@@ -325,10 +325,13 @@ def _check_rates(part: InvaderMotion, q: np.ndarray, probe: Probe) -> tuple[floa
     others = np.ascontiguousarray(probe.hunters, dtype=np.float64).T
     nominal = np.ascontiguousarray(probe.nominal, dtype=np.float64)
     fn = part.compiled_rates
+    # A motion that reads the environment row gets one with every option off (zeros).
+    env = (np.zeros(len(_option_env())),) if part.environment else ()
     outputs = []
     for fill in _FILLS:
         dp, out = np.full(p.shape[0], fill), np.full(len(INVADER_SIGNALS), fill)
-        _call(part, "rates", fn, (float(probe.t), p.copy(), others, q, nominal, dp, out), where)
+        args = (float(probe.t), p.copy(), others, q, nominal, dp, out, *env)
+        _call(part, "rates", fn, args, where)
         outputs.append((dp, out))
     (dp0, out0), (dp1, out1) = outputs
     names = {"dp": STATE, "out": INVADER_SIGNALS}
@@ -348,6 +351,12 @@ def _check_rates(part: InvaderMotion, q: np.ndarray, probe: Probe) -> tuple[floa
                     f"may be NaN)"
                 )
     return (float(p[0]), float(p[1]), *(float(v) for v in out0[:4]))
+
+
+def _option_env() -> tuple[str, ...]:
+    from .options import ENV
+
+    return ENV
 
 
 def check_contract(
@@ -634,6 +643,10 @@ class InvaderMotion(_Part):
     pack: Callable[..., Sequence[float]] = None  # type: ignore[assignment]
     #: The feature this motion switches on ("evasive": capture metrics), or None.
     feature: str | None = None
+    #: True: ``rates`` also reads the environment row (:data:`usvhunt.options.ENV`), as
+    #: a last argument, ``rates(t, p, others, row, nominal, dp, out, env)`` (the
+    #: obstacles, say, :mod:`usvhunt.invaders.cover`); both kernel layouts pass the row.
+    environment: bool = False
 
     KIND = "invader"
 

@@ -340,6 +340,8 @@ def make_invader(config: KernelConfig):
 
     ``invader(t, p, others, ipar, nominal, env, est, dp, io) -> (target, current)``: writes
     the invader's rates over ground into ``dp`` (8,) and its signals into ``io`` (7,)
+    (a motion that reads the environment, :attr:`~usvhunt.parts.InvaderMotion.environment`,
+    gets the whole row ``env``, in both layouts)
     (:data:`~usvhunt.layout.INVADER_SIGNALS`, velocity and acceleration over ground);
     returns what the hunters believe of it (x, y, vx, vy, ax, ay) and the current
     (cx, cy, cax, cay) at t. In a sensing dropout (faults) the belief is the estimate ``est``
@@ -360,6 +362,7 @@ def make_invader(config: KernelConfig):
     # With perfect sensing the dropout's estimate is the last invader seen, kept in ``est``.
     keep = blinded and config.sensing == "truth"
     fill = not config.invader.builtin  # build-time constant
+    sighted = config.invader.environment  # build-time: only such a motion gets the row
 
     def invader(t, p, others, ipar, nominal, env, est, dp, io):
         if fill:
@@ -367,7 +370,10 @@ def make_invader(config: KernelConfig):
                 dp[c] = math.nan
             for c in range(io.shape[0]):
                 io[c] = math.nan
-        rates(t, p, others, ipar, nominal, dp, io)
+        if sighted:
+            rates(t, p, others, ipar, nominal, dp, io, env)
+        else:
+            rates(t, p, others, ipar, nominal, dp, io)
         cx, cy, cax, cay = flow(t, env)
         dp[0] += cx
         dp[1] += cy

@@ -1,8 +1,13 @@
 """The invader's motion: the built-in invader parts and the scenario's invader.
 
 - :mod:`~usvhunt.invaders.motion`: constant, sinusoidal, sampled and evasive motion
-  (``"harmonic"``, ``"sampled"``, ``"evasive"``) and :class:`~usvhunt.invaders.motion.Invader`.
+  (``"harmonic"``, ``"sampled"``, ``"evasive"``) and :class:`~usvhunt.invaders.motion.Invader`;
+- :mod:`~usvhunt.invaders.cover`: the evasive invader that seeks the lee of the nearest
+  obstacle (``"cover"``).
 
 Every module of this package is imported when the built-ins are first asked for
 (:func:`usvhunt.parts.builtin_names`); a new module here is a new built-in.
 """
+
+# motion first: it imports cover at its end, and cover builds on what motion defines above.
+from . import motion as motion

@@ -10,7 +10,9 @@ given (ERRATA 8, 11). Three models:
   (every dt/2) before the kernel runs and interpolated linearly in between;
 - :class:`EvasiveMotion` — not prescribed: a real underactuated vessel (eqs. (2)–(3), same
   model as the hunters) with its own PID autopilot that flees from the hunters at a
-  limited speed (:func:`evasive_rates`).
+  limited speed (:func:`evasive_rates`);
+- :class:`~usvhunt.invaders.cover.CoverMotion` — the evasive vessel drawn to the lee of
+  the nearest obstacle and kept out of the obstacles (:mod:`usvhunt.invaders.cover`).
 
 Each model packs itself into a flat parameter row; the matching compiled part evaluates it.
 Each is an :class:`~usvhunt.parts.InvaderMotion` part with the signature ``rates(t, p,
@@ -164,12 +166,6 @@ class EvasiveMotion:
         check_instance("gains", self.gains, PIDPair)
 
 
-VelocityModel = Annotated[
-    ConstantVelocity | SinusoidalVelocity | FunctionVelocity | EvasiveMotion,
-    Field(discriminator="kind"),
-]
-
-
 @dataclass(frozen=True, kw_only=True)
 class Invader:
     """The invader: initial position (x, y) in m, velocity model, optional fixed heading.
@@ -187,7 +183,10 @@ class Invader:
     def __post_init__(self) -> None:
         for name in ("x", "y"):
             set_checked(self, name, check_finite(name, getattr(self, name), MAX_COORDINATE, "m"))
-        models = (ConstantVelocity, SinusoidalVelocity, FunctionVelocity, EvasiveMotion, Choice)
+        models = (
+            ConstantVelocity, SinusoidalVelocity, FunctionVelocity, EvasiveMotion, CoverMotion,
+            Choice,
+        )  # fmt: skip
         check_instance("velocity", self.velocity, models)
         if isinstance(self.velocity, Choice) and self.velocity.kind != "invader":
             raise ConfigError(
@@ -243,7 +242,8 @@ def scaled_velocity(velocity: Any, speed: float, rate: float = 1.0) -> Any:
     """An invader velocity model with its speeds × ``speed`` and frequencies × ``rate``.
 
     Constant and sinusoidal velocities scale their velocities and amplitudes (and the
-    sinusoid's angular frequencies by ``rate``), an evasive invader its top speed; a
+    sinusoid's angular frequencies by ``rate``), an evasive or cover-seeking invader its
+    top speed; a
     velocity given as a function cannot be scaled (ConfigError). The benchmark's hull
     scales and the environments' per-episode invader speed both use it.
     """
@@ -254,7 +254,7 @@ def scaled_velocity(velocity: Any, speed: float, rate: float = 1.0) -> Any:
             velocity, vx=velocity.vx * speed, vy=velocity.vy * speed, ax=velocity.ax * speed,
             ay=velocity.ay * speed, wx=velocity.wx * rate, wy=velocity.wy * rate,
         )  # fmt: skip
-    if isinstance(velocity, EvasiveMotion):
+    if isinstance(velocity, EvasiveMotion | CoverMotion):
         return replace(velocity, max_speed=velocity.max_speed * speed)
     raise ConfigError(f"cannot scale the speeds of the invader motion {velocity!r}")
 
@@ -433,7 +433,16 @@ EVASIVE = register(
         description="an underactuated vessel fleeing the hunters",
     )
 )  # fmt: skip
+# The cover-seeking invader is the evasive one and more (its flight, its gains): its module
+# imports this one, so it is imported here, last (the package imports this module first),
+# and with it come the union of the velocity models a scenario holds and the table below.
+from .cover import COVER, CoverMotion  # noqa: E402
+
+VelocityModel = Annotated[
+    ConstantVelocity | SinusoidalVelocity | FunctionVelocity | EvasiveMotion | CoverMotion,
+    Field(discriminator="kind"),
+]
 _MOTION_OF = {
     ConstantVelocity: HARMONIC, SinusoidalVelocity: HARMONIC, FunctionVelocity: SAMPLED,
-    EvasiveMotion: EVASIVE,
+    EvasiveMotion: EVASIVE, CoverMotion: COVER,
 }  # fmt: skip

@@ -35,8 +35,10 @@ added (an entry; a run that starts in contact counts its pairs at t = 0; one pai
 while another enters within the same step counts no entry).
 
 Limits: at most :data:`MAX_CIRCLES` circles and :data:`MAX_POLYGONS` polygons of at most
-:data:`MAX_VERTICES` vertices each (the environment row has a fixed width). The invader does
-not see the obstacles (its motion is its part's, :mod:`usvhunt.invaders.motion`).
+:data:`MAX_VERTICES` vertices each (the environment row has a fixed width). The invader sees
+the obstacles only if its motion reads the environment row: the ``"cover"`` invader
+(:mod:`usvhunt.invaders.cover`) seeks their lee and keeps out of them with :func:`avoid`;
+the other built-in motions pass through them (the metrics above are the hunters').
 """
 
 from __future__ import annotations
@@ -323,7 +325,7 @@ PARTS = {
 
 
 def _check(obstacles: Obstacles, scenario) -> None:
-    """No hunter starts inside an obstacle."""
+    """No hunter starts inside an obstacle, nor an invader that keeps out of them."""
     if not obstacles.active:
         return
     for i, h in enumerate(scenario.hunters):
@@ -334,6 +336,14 @@ def _check(obstacles: Obstacles, scenario) -> None:
                 f"distance {d:.3g} m): move it out or move the obstacle",
                 field="obstacles",
             )
+    p = scenario.invader
+    if p.motion.environment and (d := float(obstacles.signed_distance(p.x, p.y))) < 0.0:
+        raise ConfigError(
+            f"the invader ({p.model!r}, which keeps out of the obstacles) starts inside one "
+            f"(x={p.x!r}, y={p.y!r}, signed distance {d:.3g} m): move it out or move the "
+            f"obstacle",
+            field="obstacles",
+        )
 
 
 def _metrics(obstacles: Obstacles, scenario, stats) -> dict:

@@ -50,6 +50,7 @@ from ..errors import (
 from ..errors import short_repr as _short
 from ..geometry.ring import assign_slots, even_slots, random_starts, slot_positions
 from ..hulls.paper import VesselParams
+from ..invaders.cover import CoverMotion
 from ..invaders.motion import (
     ConstantVelocity,
     EvasiveMotion,
@@ -422,11 +423,11 @@ class Scenario:
 _ADAPTER = TypeAdapter(Scenario)
 #: pydantic puts the chosen union branch into error locations; users never wrote these.
 _UNION_TAGS = {
-    "velocity": {"constant", "sinusoidal", "function", "evasive"},
+    "velocity": {"constant", "sinusoidal", "function", "evasive", "cover"},
     "gains": {"table", "preset"},
 }
 #: The invader velocity kinds a file can give (``function`` needs Python code).
-_FILE_VELOCITY_KINDS = ("constant", "sinusoidal", "evasive")
+_FILE_VELOCITY_KINDS = ("constant", "sinusoidal", "evasive", "cover")
 
 
 def _format_loc(loc: tuple) -> str:
@@ -447,6 +448,7 @@ _TAG_CLASSES: dict[str, type] = {
     "sinusoidal": SinusoidalVelocity,
     "function": FunctionVelocity,
     "evasive": EvasiveMotion,
+    "cover": CoverMotion,
     "table": Gains,
 }
 
@@ -1064,6 +1066,17 @@ def _beyond_builtins() -> tuple[Scenario, ...]:
             "path) and a breakwater (a convex quadrilateral 2 m off it, on the other side): "
             "the ring sweeps over both; a barrier-function filter keeps the hunters 0.5 m clear.",
             obstacles=Obstacles(circles=(ISLAND,), polygons=(BREAKWATER,), margin=0.5),
+        ),
+        replace(
+            tuned,
+            name="cover",
+            description="The obstacles layout (island and breakwater) with an evasive invader "
+            "that seeks cover: it flees through the widest gap at 0.3 m/s, drawn to the lee "
+            "of the nearest obstacle as the hunters' centroid sees it, and keeps out of the "
+            "obstacles with the hunters' barrier filter.",
+            invader=Invader(x=8.0, y=6.0, heading=0.0, velocity=CoverMotion()),
+            obstacles=Obstacles(circles=(ISLAND,), polygons=(BREAKWATER,), margin=0.5),
+            t_final=200.0,
         ),
         replace(
             tuned,
