@@ -14,21 +14,31 @@ velocity made of three terms, in this order:
        L = c + (R + s) (c − g)/|c − g|,
 
    the point s = ``standoff`` [m] beyond the obstacle's edge, right behind it as the
-   hunters' centroid sees it. The pull towards it is the negative gradient of the
-   conic-quadratic attractive potential of a potential field (Khatib, *Real-time obstacle
-   avoidance for manipulators and mobile robots*, IJRR 5(1), 1986; the conic–quadratic form
-   as in Choset et al., *Principles of Robot Motion*, MIT Press 2005, §4.1), scaled to at
-   most 1:
+   hunters' centroid sees it. The invader heads for a waypoint W on the way there: L itself
+   where p sees L past the *lee circle* (centre c, radius ρ_c = R + s), that is where the
+   angle Δ from p to L round c is at most β = max(arccos(ρ_c/|p − c|), min(ρ/ρ_c, π/2))
+   (0 for arccos inside the circle); otherwise the point of the lee circle at β from p
+   round c towards L (the tangent point from p where p is well outside, as a tangent-bug
+   planner leaves an obstacle: Kamon, Rivlin and Rimon, *TangentBug*, IJRR 17(9), 1998).
+   Without it the invader on the far side of the obstacle from L would be held where the
+   filter below cancels a pull straight through the obstacle. The pull towards W is the
+   negative gradient of the conic-quadratic attractive potential of a potential field
+   (Khatib, *Real-time obstacle avoidance for manipulators and mobile robots*, IJRR 5(1),
+   1986; the conic–quadratic form as in Choset et al., *Principles of Robot Motion*, MIT
+   Press 2005, §4.1), scaled to at most 1:
 
-       a = (L − p)/max(|L − p|, ρ),
+       a = (W − p)/max(|W − p|, ρ),
 
-   a unit vector towards L beyond ρ = ``reach`` [m], falling linearly to zero at L within
+   a unit vector towards W beyond ρ = ``reach`` [m], falling linearly to zero at W within
    it. The desired velocity is the convex blend
 
        V_d = V_max ((1 − w) f̂ + w a),      |V_d| ≤ V_max,
 
    with w = ``weight`` and V_max = ``max_speed``. Where the flight and the pull balance
-   ((1 − w) f̂ = −w a) the invader stops: w > 1/2 lets it settle within ρ (1 − w)/w of L.
+   ((1 − w) f̂ = −w a) the invader stops: w > 1/2 lets it settle within ρ (1 − w)/w of W.
+   Once the hunters are round the invader their centroid is near the invader itself, and
+   "behind the obstacle" is then the far side of it from the invader: the invader works
+   round the obstacle, keeping it between itself and its pursuers' centre.
 3. **Obstacles.** V_d is passed through the hunters' own barrier filter
    (:func:`usvhunt.options.obstacles.avoid`, the control-barrier condition
    n · V ≥ −γ (d − δ) of Ames et al., *Control Barrier Functions: Theory and Applications*,
@@ -75,6 +85,7 @@ from ..errors import (
     check_positive,
     set_checked,
 )
+from ..geometry.planar import wrap_angle
 from ..geometry.trig import sincos
 from ..hulls.paper import vessel_rates
 from ..options.obstacles import (
@@ -130,20 +141,13 @@ class CoverMotion:
 
 
 @part
-def lee_point(px, py, hunters, env, standoff):
-    """(L_x, L_y) [m]: the lee point of the obstacle nearest (px, py) (module docstring).
+def nearest_cover(px, py, env):
+    """(c_x, c_y, R) [m]: centre and radius of the obstacle nearest (px, py).
 
-    ``hunters`` (8, N) the hunters' states, ``env`` the environment row (at least one
-    obstacle in it). Where the hunters' centroid is the obstacle's centre the lee lies on
-    the invader's side (away from the centre through p; +x if p is the centre too).
+    Nearest by signed distance (:mod:`usvhunt.options.obstacles`); a circle's own centre
+    and radius, a polygon's vertex mean and the distance from it to its farthest vertex.
+    ``env`` the environment row, with at least one obstacle.
     """
-    n = hunters.shape[1]
-    gx, gy = 0.0, 0.0
-    for j in range(n):
-        gx += hunters[0, j]
-        gy += hunters[1, j]
-    gx /= n
-    gy /= n
     best, cx, cy, radius = math.inf, 0.0, 0.0, 0.0
     for k in range(int(env[AT])):
         o = AT + _CIRCLES_AT + _CIRCLE * k
@@ -165,6 +169,25 @@ def lee_point(px, py, hunters, env, standoff):
             radius = 0.0
             for j in range(m):
                 radius = max(radius, math.hypot(env[o + 1 + 2 * j] - cx, env[o + 2 + 2 * j] - cy))
+    return cx, cy, radius
+
+
+@part
+def lee_point(px, py, hunters, env, standoff):
+    """(L_x, L_y) [m]: the lee point of the obstacle nearest (px, py) (module docstring).
+
+    ``hunters`` (8, N) the hunters' states, ``env`` the environment row (at least one
+    obstacle in it). Where the hunters' centroid is the obstacle's centre the lee lies on
+    the invader's side (away from the centre through p; +x if p is the centre too).
+    """
+    n = hunters.shape[1]
+    gx, gy = 0.0, 0.0
+    for j in range(n):
+        gx += hunters[0, j]
+        gy += hunters[1, j]
+    gx /= n
+    gy /= n
+    cx, cy, radius = nearest_cover(px, py, env)
     ux, uy = cx - gx, cy - gy
     norm = math.hypot(ux, uy)
     if norm == 0.0:
@@ -176,6 +199,26 @@ def lee_point(px, py, hunters, env, standoff):
     return cx + scale * ux, cy + scale * uy
 
 
+@part(inline=True)
+def waypoint(px, py, cx, cy, rho, lx, ly, reach):
+    """(W_x, W_y) [m]: where the invader at p heads for the lee point L (module docstring).
+
+    (c, ρ) the lee circle (L on it): L itself where p sees it past the circle, else the
+    tangent point on p's way round to L, at least ``reach``/ρ rad along the circle.
+    """
+    qx, qy = px - cx, py - cy
+    dist = math.hypot(qx, qy)
+    phi = math.atan2(qy, qx)
+    delta = wrap_angle(math.atan2(ly - cy, lx - cx) - phi)
+    seen = math.acos(rho / dist) if dist > rho else 0.0  # the arc p sees, either side
+    step = max(seen, min(reach / rho, 0.5 * math.pi))
+    if abs(delta) <= step:
+        return lx, ly
+    phi += step if delta > 0.0 else -step
+    s, c = sincos(phi)
+    return cx + rho * c, cy + rho * s
+
+
 @part
 def cover_velocity(p, hunters, row, env):
     """(V_x, V_y) [m/s]: the filtered desired ground velocity V (module docstring, 1–3).
@@ -184,8 +227,10 @@ def cover_velocity(p, hunters, row, env):
     """
     speed, weight, standoff, reach = row[2], row[9], row[10], row[11]
     s, c = sincos(_flee_direction(p, hunters, row[1]))
+    cx, cy, radius = nearest_cover(p[0], p[1], env)
     lx, ly = lee_point(p[0], p[1], hunters, env, standoff)
-    ex, ey = lx - p[0], ly - p[1]
+    wx, wy = waypoint(p[0], p[1], cx, cy, radius + standoff, lx, ly, reach)
+    ex, ey = wx - p[0], wy - p[1]
     pull = weight / max(math.hypot(ex, ey), reach)
     vdx = speed * ((1.0 - weight) * c + pull * ex)
     vdy = speed * ((1.0 - weight) * s + pull * ey)
