@@ -292,3 +292,45 @@ def test_the_speed_scale_scales_the_top_speed_only():
 
     vel = CoverMotion(max_speed=0.3, gains=PIDPair())
     assert scaled_velocity(vel, 2.0) == replace(vel, max_speed=0.6)
+
+
+SIGHTED = """
+import math
+from dataclasses import dataclass
+
+from usvhunt.options.obstacles import AT
+from usvhunt.parts import InvaderMotion
+
+
+@dataclass(frozen=True)
+class Drift:
+    speed: float = 0.1
+
+
+def drift_rates(t, p, others, q, nominal, dp, out, env):
+    v = q[1] * env[AT]  # its speed times the number of circles in the scenario
+    for k in range(dp.shape[0]):
+        dp[k] = 0.0
+    dp[0] = v
+    out[0], out[1], out[2], out[3], out[4], out[5], out[6] = v, 0.0, 0.0, 0.0, math.nan, v, 0.0
+
+
+drift = InvaderMotion("drift", params=Drift, rates=drift_rates, min_params=2, environment=True)
+"""
+
+
+def test_a_users_motion_that_reads_the_environment_row_gets_it(tmp_path):
+    from usvhunt.parts import Choice
+
+    from ._user_law import user_module
+
+    base = BUILTINS["obstacles"]
+    with user_module(tmp_path, "cover_user_mod", SIGHTED) as mod:
+        invader = Invader(x=8.0, y=6.0, velocity=Choice("invader", mod.drift))
+        for obstacles, speed in ((base.obstacles, 0.1), (Obstacles(), 0.0)):
+            sc = replace(base, invader=invader, obstacles=obstacles, t_final=5.0)
+            x = simulate(sc).invader[:, 0]
+            assert x[-1] - x[0] == pytest.approx(speed * 5.0, abs=1e-12)
+        two = replace(base.obstacles, circles=(*base.obstacles.circles, (0.0, -20.0, 1.0)))
+        x = simulate(replace(base, invader=invader, obstacles=two, t_final=5.0)).invader[:, 0]
+        assert x[-1] - x[0] == pytest.approx(1.0, abs=1e-12)
