@@ -210,6 +210,8 @@ def check_compiles(part: _Part) -> None:
         fn = getattr(part, what, None)
         if fn is None:
             continue
+        if what == "rates" and getattr(part, "environment", False):
+            sig = (*sig, sig[1])  # and the environment row, a row like the others
         py = _python_function(fn, f"{part.KIND}.{what}")
         name = f"{part.KIND} {part.name!r}: {py.__module__}.{py.__qualname__}"
         dispatcher = part.compiled(fn, what)
