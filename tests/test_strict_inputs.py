@@ -205,7 +205,7 @@ def test_an_int_where_a_float_belongs_is_a_number(tmp_path):
         (
             lambda d: d["invader"].update(velocity={"kind": "zigzag"}),
             "invader.velocity.kind: unknown kind 'zigzag'; choose one of "
-            "('constant', 'sinusoidal', 'evasive')",
+            "('constant', 'sinusoidal', 'evasive', 'cover')",
         ),
         (
             lambda d: d["invader"].update(velocity={"vx": 0.2}),

@@ -17,7 +17,7 @@ velocity made of three terms, in this order:
    hunters' centroid sees it. The invader heads for a waypoint W on the way there: L itself
    where p sees L past the *lee circle* (centre c, radius ρ_c = R + s), that is where the
    angle Δ from p to L round c is at most β = max(arccos(ρ_c/|p − c|), min(ρ/ρ_c, π/2))
-   (0 for arccos inside the circle); otherwise the point of the lee circle at β from p
+   (the arccos term taken as 0 where p is inside the lee circle); otherwise the point of the lee circle at β from p
    round c towards L (the tangent point from p where p is well outside, as a tangent-bug
    planner leaves an obstacle: Kamon, Rivlin and Rimon, *TangentBug*, IJRR 17(9), 1998).
    Without it the invader on the far side of the obstacle from L would be held where the
@@ -38,13 +38,14 @@ velocity made of three terms, in this order:
    ((1 − w) f̂ = −w a) the invader stops: w > 1/2 lets it settle within ρ (1 − w)/w of W.
    Once the hunters are round the invader their centroid is near the invader itself, and
    "behind the obstacle" is then the far side of it from the invader: the invader works
-   round the obstacle, keeping it between itself and its pursuers' centre.
+   round the obstacle and stays by it (docs/beyond.md, section 14, measures what that does
+   to the ring).
 3. **Obstacles.** V_d is passed through the hunters' own barrier filter
    (:func:`usvhunt.options.obstacles.avoid`, the control-barrier condition
    n · V ≥ −γ (d − δ) of Ames et al., *Control Barrier Functions: Theory and Applications*,
    ECC 2019), with the scenario's margin δ and rate γ: V is V_d projected onto the
-   half-plane of every obstacle in turn. Outside the margin |V| ≤ |V_d|; within it the
-   filter pushes out at up to γ (δ − d).
+   half-plane of every obstacle in turn. Outside the margin |V| ≤ |V_d| (each half-plane
+   holds V = 0); within it the filter asks for an outward speed of at least γ (δ − d).
 
 The autopilot steers the course ψ_d = atan2(V_y, V_x) (ψ_d = ψ where V = 0) at the surge
 reference u_ref = |V| max(0, cos(ψ_d − ψ)): the filter's V is a velocity for a vessel that
