@@ -315,7 +315,8 @@ def drift_rates(t, p, others, q, nominal, dp, out, env):
     out[0], out[1], out[2], out[3], out[4], out[5], out[6] = v, 0.0, 0.0, 0.0, math.nan, v, 0.0
 
 
-drift = InvaderMotion("drift", params=Drift, rates=drift_rates, min_params=2, environment=True)
+drift = InvaderMotion("drift", params=Drift, rates=drift_rates, min_params=2,
+                      environment=AT + 1)
 """
 
 

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from . import _jit
-from .errors import ConfigError
+from .errors import ConfigError, check_integer
 
 #: Where the user functions of a part come from in error messages.
 _USER = "user part"
@@ -210,7 +210,7 @@ def check_compiles(part: _Part) -> None:
         fn = getattr(part, what, None)
         if fn is None:
             continue
-        if what == "rates" and getattr(part, "environment", False):
+        if what == "rates" and getattr(part, "environment", 0):
             sig = (*sig, sig[1])  # and the environment row, a row like the others
         py = _python_function(fn, f"{part.KIND}.{what}")
         name = f"{part.KIND} {part.name!r}: {py.__module__}.{py.__qualname__}"
@@ -242,7 +242,8 @@ class Probe:
     them transposed, (8, N)), ``invader`` (n_p,) the invader's state, ``slots`` (N, 3)
     each hunter's (l_d [m], α_d(0) [rad], α̇_d [rad/s]), ``target`` the believed invader
     (x, y, vx, vy, ax, ay) and ``nominal`` (6,) the diagonal model
-    (:data:`usvhunt.layout.NOMINAL`); at time ``t`` [s], step ``step``.
+    (:data:`usvhunt.layout.NOMINAL`); at time ``t`` [s], step ``step``. ``env`` the
+    environment row (None: every option off, zeros as wide as the part reads).
     """
 
     t: float
@@ -252,6 +253,7 @@ class Probe:
     slots: np.ndarray
     target: tuple[float, ...]
     nominal: np.ndarray
+    env: np.ndarray | None = None
 
     @classmethod
     def sample(cls) -> Probe:
@@ -327,8 +329,9 @@ def _check_rates(part: InvaderMotion, q: np.ndarray, probe: Probe) -> tuple[floa
     others = np.ascontiguousarray(probe.hunters, dtype=np.float64).T
     nominal = np.ascontiguousarray(probe.nominal, dtype=np.float64)
     fn = part.compiled_rates
-    # A motion that reads the environment row gets one with every option off (zeros).
-    env = (np.zeros(len(_option_env())),) if part.environment else ()
+    # A motion that reads the environment row gets the probe's, or one with every option off.
+    row = probe.env if probe.env is not None else np.zeros(part.environment)
+    env = (np.ascontiguousarray(row, dtype=np.float64),) if part.environment else ()
     outputs = []
     for fill in _FILLS:
         dp, out = np.full(p.shape[0], fill), np.full(len(INVADER_SIGNALS), fill)
@@ -353,12 +356,6 @@ def _check_rates(part: InvaderMotion, q: np.ndarray, probe: Probe) -> tuple[floa
                     f"may be NaN)"
                 )
     return (float(p[0]), float(p[1]), *(float(v) for v in out0[:4]))
-
-
-def _option_env() -> tuple[str, ...]:
-    from .options import ENV
-
-    return ENV
 
 
 def check_contract(
@@ -645,16 +642,18 @@ class InvaderMotion(_Part):
     pack: Callable[..., Sequence[float]] = None  # type: ignore[assignment]
     #: The feature this motion switches on ("evasive": capture metrics), or None.
     feature: str | None = None
-    #: True: ``rates`` also reads the environment row (:data:`usvhunt.options.ENV`), as
-    #: a last argument, ``rates(t, p, others, row, nominal, dp, out, env)`` (the
-    #: obstacles, say, :mod:`usvhunt.invaders.cover`); both kernel layouts pass the row.
-    environment: bool = False
+    #: How many leading entries of the environment row (:data:`usvhunt.options.ENV`)
+    #: ``rates`` reads, 0: none. A motion that reads some gets the whole row as a last
+    #: argument, ``rates(t, p, others, row, nominal, dp, out, env)``, in both kernel layouts
+    #: (the obstacles, say: :mod:`usvhunt.invaders.cover`).
+    environment: int = 0
 
     KIND = "invader"
 
     def __post_init__(self) -> None:
         super().__post_init__()
         _python_function(self.rates, "invader.rates")
+        object.__setattr__(self, "environment", check_integer("environment", self.environment, 0))
         if self.pack is None:
             object.__setattr__(self, "pack", _pack_motion)
 

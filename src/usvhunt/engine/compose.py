@@ -362,7 +362,7 @@ def make_invader(config: KernelConfig):
     # With perfect sensing the dropout's estimate is the last invader seen, kept in ``est``.
     keep = blinded and config.sensing == "truth"
     fill = not config.invader.builtin  # build-time constant
-    sighted = config.invader.environment  # build-time: only such a motion gets the row
+    sighted = config.invader.environment > 0  # build-time: only such a motion gets the row
 
     def invader(t, p, others, ipar, nominal, env, est, dp, io):
         if fill:

@@ -3,11 +3,11 @@
 - :mod:`~usvhunt.invaders.motion`: constant, sinusoidal, sampled and evasive motion
   (``"harmonic"``, ``"sampled"``, ``"evasive"``) and :class:`~usvhunt.invaders.motion.Invader`;
 - :mod:`~usvhunt.invaders.cover`: the evasive invader that seeks the lee of the nearest
-  obstacle (``"cover"``).
+  obstacle (``"cover"``);
+- :mod:`~usvhunt.invaders.flight`: the flight course and autopilot gains those two share
+  (no part of its own).
 
 Every module of this package is imported when the built-ins are first asked for
-(:func:`usvhunt.parts.builtin_names`); a new module here is a new built-in.
+(:func:`usvhunt.parts.builtin_names`); a new module here that registers a part is a new
+built-in.
 """
-
-# motion first: it imports cover at its end, and cover builds on what motion defines above.
-from . import motion as motion

@@ -5,7 +5,7 @@ The invader is the underactuated vessel of :class:`~usvhunt.invaders.motion.Evas
 velocity made of three terms, in this order:
 
 1. **Flight.** f̂ = (cos θ_f, sin θ_f), the evasive invader's flight course θ_f
-   (``strategy`` ``"gap"`` or ``"nearest"``, :func:`~usvhunt.invaders.motion._flee_direction`).
+   (``strategy`` ``"gap"`` or ``"nearest"``, :func:`~usvhunt.invaders.flight._flee_direction`).
 2. **Cover.** The *lee point* of the obstacle nearest the invader (least signed distance,
    :mod:`usvhunt.options.obstacles`): with c its centre and R its radius (a circle's own;
    for a polygon the mean of its vertices and the farthest vertex's distance from it, the
@@ -17,9 +17,10 @@ velocity made of three terms, in this order:
    hunters' centroid sees it. The invader heads for a waypoint W on the way there: L itself
    where p sees L past the *lee circle* (centre c, radius ρ_c = R + s), that is where the
    angle Δ from p to L round c is at most β = max(arccos(ρ_c/|p − c|), min(ρ/ρ_c, π/2))
-   (the arccos term taken as 0 where p is inside the lee circle); otherwise the point of the lee circle at β from p
-   round c towards L (the tangent point from p where p is well outside, as a tangent-bug
-   planner leaves an obstacle: Kamon, Rivlin and Rimon, *TangentBug*, IJRR 17(9), 1998).
+   (the arccos term taken as 0 where p is inside the lee circle); otherwise the point of
+   the lee circle at β from p round c towards L (the tangent point from p where p is well
+   outside, as a tangent-bug planner leaves an obstacle: Kamon, Rivlin and Rimon,
+   *TangentBug*, IJRR 17(9), 1998).
    Without it the invader on the far side of the obstacle from L would be held where the
    filter below cancels a pull straight through the obstacle. The pull towards W is the
    negative gradient of the conic-quadratic attractive potential of a potential field
@@ -95,12 +96,13 @@ from ..options.obstacles import (
     _POLYGON,
     _POLYGONS_AT,
     AT,
+    OPTION,
     avoid,
     circle_distance,
     polygon_distance,
 )
 from ..parts import InvaderMotion, register
-from .motion import PIDPair, Strategy, _flee_direction
+from .flight import PIDPair, Strategy, _flee_direction
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -272,6 +274,10 @@ def cover_rates(t, p, hunters, row, vessel, dp, out, env):
     out[6] = dy
 
 
+#: The entries of the environment row the motion reads: through the obstacles' slice.
+ENV_READ = OPTION.at + len(OPTION.env)
+
+
 def _pack_cover(vel: CoverMotion, heading: float, dt: float, n_steps: int) -> np.ndarray:
     strategy = 0.0 if vel.strategy == "nearest" else 1.0
     return np.array(
@@ -285,7 +291,7 @@ def _pack_cover(vel: CoverMotion, heading: float, dt: float, n_steps: int) -> np
 COVER = register(
     InvaderMotion(
         "cover", params=CoverMotion, rates=cover_rates, pack=_pack_cover, min_params=12,
-        lanes=False, feature="evasive", environment=True, builtin=True,
+        lanes=False, feature="evasive", environment=ENV_READ, builtin=True,
         description="an evasive vessel that hides in the lee of the nearest obstacle",
     )
 )  # fmt: skip

@@ -36,7 +36,7 @@ import numpy as np
 from pydantic import ConfigDict, Field
 
 from .._jit import part
-from ..control.autopilot import GAIN_PRESETS, PIDGains, pid_track
+from ..control.autopilot import pid_track
 from ..errors import (
     MAX_ANGLE,
     MAX_COORDINATE,
@@ -53,28 +53,8 @@ from ..errors import (
 from ..geometry.trig import sincos
 from ..hulls.paper import vessel_rates
 from ..parts import Choice, InvaderMotion, register
-
-TUNED_HEADING = GAIN_PRESETS["tuned"].heading
-Strategy = Literal["nearest", "gap"]
-
-
-@dataclass(frozen=True, kw_only=True)
-class PIDPair:
-    """Surge and heading PID gains of an evasive invader's own autopilot."""
-
-    __pydantic_config__ = ConfigDict(extra="forbid")
-
-    surge: PIDGains = field(default_factory=lambda: PIDGains(kp=12.0, ki=0.7))
-    heading: PIDGains = field(default_factory=lambda: TUNED_HEADING)
-
-    def __post_init__(self) -> None:
-        check_instance("surge", self.surge, PIDGains)
-        check_instance("heading", self.heading, PIDGains)
-
-    def as_row(self) -> list[float]:
-        """``[k_pu, k_iu, k_du, k_pψ, k_iψ, k_dψ]``."""
-        s, h = self.surge, self.heading
-        return [s.kp, s.ki, s.kd, h.kp, h.ki, h.kd]
+from .cover import COVER, CoverMotion
+from .flight import PIDPair, Strategy, _flee_direction
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -334,42 +314,6 @@ def _prescribed(vx, vy, ax, ay, heading, dp, out):
 
 
 @part
-def _flee_direction(p, hunters, strategy):
-    """The flight course [rad]; ``hunters`` (8, N) states (``hunters[0, j]`` = x_j)."""
-    xp, yp = p[0], p[1]
-    n = hunters.shape[1]
-    if strategy == 0.0:
-        fx = 0.0
-        fy = 0.0
-        for j in range(n):
-            dx = xp - hunters[0, j]
-            dy = yp - hunters[1, j]
-            d2 = dx * dx + dy * dy
-            w = 1.0 / (d2 * math.sqrt(d2))
-            fx += w * dx
-            fy += w * dy
-        return math.atan2(fy, fx)
-    theta = np.empty(n)
-    for j in range(n):
-        # Insertion sort as the bearings arrive: N is a handful, and numba's general
-        # sort (np.sort) would add two quicksort variants, 2.4 s, to the compile time.
-        a = math.atan2(hunters[1, j] - yp, hunters[0, j] - xp)
-        k = j
-        while k > 0 and theta[k - 1] > a:
-            theta[k] = theta[k - 1]
-            k -= 1
-        theta[k] = a
-    best = theta[0] + 2.0 * math.pi - theta[n - 1]
-    mid = theta[n - 1] + 0.5 * best
-    for j in range(n - 1):
-        gap = theta[j + 1] - theta[j]
-        if gap > best:
-            best = gap
-            mid = theta[j] + 0.5 * gap
-    return mid
-
-
-@part
 def evasive_rates(t, p, hunters, row, vessel, dp, out):
     """An underactuated invader fleeing at ``row[2]`` m/s (see :class:`EvasiveMotion`).
 
@@ -433,11 +377,6 @@ EVASIVE = register(
         description="an underactuated vessel fleeing the hunters",
     )
 )  # fmt: skip
-# The cover-seeking invader is the evasive one and more (its flight, its gains): its module
-# imports this one, so it is imported here, last (the package imports this module first),
-# and with it come the union of the velocity models a scenario holds and the table below.
-from .cover import COVER, CoverMotion  # noqa: E402
-
 VelocityModel = Annotated[
     ConstantVelocity | SinusoidalVelocity | FunctionVelocity | EvasiveMotion | CoverMotion,
     Field(discriminator="kind"),

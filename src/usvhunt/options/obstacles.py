@@ -337,7 +337,7 @@ def _check(obstacles: Obstacles, scenario) -> None:
                 field="obstacles",
             )
     p = scenario.invader
-    if p.motion.environment and (d := float(obstacles.signed_distance(p.x, p.y))) < 0.0:
+    if p.motion.environment > AT and (d := float(obstacles.signed_distance(p.x, p.y))) < 0.0:
         raise ConfigError(
             f"the invader ({p.model!r}, which keeps out of the obstacles) starts inside one "
             f"(x={p.x!r}, y={p.y!r}, signed distance {d:.3g} m): move it out or move the "

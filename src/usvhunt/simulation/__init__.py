@@ -855,7 +855,7 @@ def check_user_parts(config: KernelConfig, arrays: BatchArrays, b: int = 0) -> N
 
     probe = Probe(
         0.0, 0, arrays.hunters[b], arrays.invader[b], arrays.slots[b],
-        (0.0,) * 6, arrays.nominal[b],
+        (0.0,) * 6, arrays.nominal[b], arrays.env[b],
     )  # fmt: skip
     invader = config.invader
     target = check_contract(invader, probe=probe, row=arrays.invader_par[b])

@@ -1,0 +1,80 @@
+"""The flight of an evasive invader and the gains of its autopilot.
+
+Shared by the evasive and the cover-seeking invader (:mod:`.motion`, :mod:`.cover`); this
+module registers no part of its own.
+
+:func:`_flee_direction` is the flight course of :class:`~usvhunt.invaders.motion.EvasiveMotion`
+(its docstring defines the two strategies); :class:`PIDPair` the surge and heading PID gains
+(eqs. (22)–(23)) of the invader's own autopilot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from pydantic import ConfigDict
+
+from .._jit import part
+from ..control.autopilot import GAIN_PRESETS, PIDGains
+from ..errors import check_instance
+
+TUNED_HEADING = GAIN_PRESETS["tuned"].heading
+Strategy = Literal["nearest", "gap"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PIDPair:
+    """Surge and heading PID gains of an evasive invader's own autopilot."""
+
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    surge: PIDGains = field(default_factory=lambda: PIDGains(kp=12.0, ki=0.7))
+    heading: PIDGains = field(default_factory=lambda: TUNED_HEADING)
+
+    def __post_init__(self) -> None:
+        check_instance("surge", self.surge, PIDGains)
+        check_instance("heading", self.heading, PIDGains)
+
+    def as_row(self) -> list[float]:
+        """``[k_pu, k_iu, k_du, k_pψ, k_iψ, k_dψ]``."""
+        s, h = self.surge, self.heading
+        return [s.kp, s.ki, s.kd, h.kp, h.ki, h.kd]
+
+
+@part
+def _flee_direction(p, hunters, strategy):
+    """The flight course [rad]; ``hunters`` (8, N) states (``hunters[0, j]`` = x_j)."""
+    xp, yp = p[0], p[1]
+    n = hunters.shape[1]
+    if strategy == 0.0:
+        fx = 0.0
+        fy = 0.0
+        for j in range(n):
+            dx = xp - hunters[0, j]
+            dy = yp - hunters[1, j]
+            d2 = dx * dx + dy * dy
+            w = 1.0 / (d2 * math.sqrt(d2))
+            fx += w * dx
+            fy += w * dy
+        return math.atan2(fy, fx)
+    theta = np.empty(n)
+    for j in range(n):
+        # Insertion sort as the bearings arrive: N is a handful, and numba's general
+        # sort (np.sort) would add two quicksort variants, 2.4 s, to the compile time.
+        a = math.atan2(hunters[1, j] - yp, hunters[0, j] - xp)
+        k = j
+        while k > 0 and theta[k - 1] > a:
+            theta[k] = theta[k - 1]
+            k -= 1
+        theta[k] = a
+    best = theta[0] + 2.0 * math.pi - theta[n - 1]
+    mid = theta[n - 1] + 0.5 * best
+    for j in range(n - 1):
+        gap = theta[j + 1] - theta[j]
+        if gap > best:
+            best = gap
+            mid = theta[j] + 0.5 * gap
+    return mid
