@@ -151,10 +151,11 @@ ALL_SCALAR_PARTS = {
 def test_the_scalar_composition_holds_every_part_that_does_not_vectorise():
     scalar = {p.key for n in SCALAR_BUILTINS for p in get_scenario(n).kernel_config().parts
               if not p.lanes}  # fmt: skip
-    assert scalar == {"multisine", "barrier", "kalman", "bearing", "evasive", "faulty"}
+    assert scalar == {"multisine", "barrier", "kalman", "bearing", "evasive", "cover", "faulty"}
     config, _, _ = random_batch("evasive", 1, seed=0, **ALL_SCALAR_PARTS)
-    # One sensing part at a time: limited sensing ("bearing") has its own case below.
-    assert {p.key for p in config.parts if not p.lanes} == scalar - {"bearing"}
+    # One sensing part and one invader motion at a time: limited sensing ("bearing") has
+    # its own case below, the cover-seeking invader its own in tests/test_cover.py.
+    assert {p.key for p in config.parts if not p.lanes} == scalar - {"bearing", "cover"}
 
 
 #: Limited sensing with a sensing dropout (the track coasts, no bearings, in [0.5, 2) s).

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from . import _jit
-from .errors import ConfigError
+from .errors import ConfigError, check_integer
 
 #: Where the user functions of a part come from in error messages.
 _USER = "user part"
@@ -210,6 +210,8 @@ def check_compiles(part: _Part) -> None:
         fn = getattr(part, what, None)
         if fn is None:
             continue
+        if what == "rates" and getattr(part, "environment", 0):
+            sig = (*sig, sig[1])  # and the environment row, a row like the others
         py = _python_function(fn, f"{part.KIND}.{what}")
         name = f"{part.KIND} {part.name!r}: {py.__module__}.{py.__qualname__}"
         dispatcher = part.compiled(fn, what)
@@ -240,7 +242,8 @@ class Probe:
     them transposed, (8, N)), ``invader`` (n_p,) the invader's state, ``slots`` (N, 3)
     each hunter's (l_d [m], α_d(0) [rad], α̇_d [rad/s]), ``target`` the believed invader
     (x, y, vx, vy, ax, ay) and ``nominal`` (6,) the diagonal model
-    (:data:`usvhunt.layout.NOMINAL`); at time ``t`` [s], step ``step``.
+    (:data:`usvhunt.layout.NOMINAL`); at time ``t`` [s], step ``step``. ``env`` the
+    environment row (None: every option off, zeros as wide as the part reads).
     """
 
     t: float
@@ -250,6 +253,7 @@ class Probe:
     slots: np.ndarray
     target: tuple[float, ...]
     nominal: np.ndarray
+    env: np.ndarray | None = None
 
     @classmethod
     def sample(cls) -> Probe:
@@ -325,10 +329,14 @@ def _check_rates(part: InvaderMotion, q: np.ndarray, probe: Probe) -> tuple[floa
     others = np.ascontiguousarray(probe.hunters, dtype=np.float64).T
     nominal = np.ascontiguousarray(probe.nominal, dtype=np.float64)
     fn = part.compiled_rates
+    # A motion that reads the environment row gets the probe's, or one with every option off.
+    row = probe.env if probe.env is not None else np.zeros(part.environment)
+    env = (np.ascontiguousarray(row, dtype=np.float64),) if part.environment else ()
     outputs = []
     for fill in _FILLS:
         dp, out = np.full(p.shape[0], fill), np.full(len(INVADER_SIGNALS), fill)
-        _call(part, "rates", fn, (float(probe.t), p.copy(), others, q, nominal, dp, out), where)
+        args = (float(probe.t), p.copy(), others, q, nominal, dp, out, *env)
+        _call(part, "rates", fn, args, where)
         outputs.append((dp, out))
     (dp0, out0), (dp1, out1) = outputs
     names = {"dp": STATE, "out": INVADER_SIGNALS}
@@ -634,12 +642,18 @@ class InvaderMotion(_Part):
     pack: Callable[..., Sequence[float]] = None  # type: ignore[assignment]
     #: The feature this motion switches on ("evasive": capture metrics), or None.
     feature: str | None = None
+    #: How many leading entries of the environment row (:data:`usvhunt.options.ENV`)
+    #: ``rates`` reads, 0: none. A motion that reads some gets the whole row as a last
+    #: argument, ``rates(t, p, others, row, nominal, dp, out, env)``, in both kernel layouts
+    #: (the obstacles, say: :mod:`usvhunt.invaders.cover`).
+    environment: int = 0
 
     KIND = "invader"
 
     def __post_init__(self) -> None:
         super().__post_init__()
         _python_function(self.rates, "invader.rates")
+        object.__setattr__(self, "environment", check_integer("environment", self.environment, 0))
         if self.pack is None:
             object.__setattr__(self, "pack", _pack_motion)
 

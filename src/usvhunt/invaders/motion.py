@@ -10,7 +10,9 @@ given (ERRATA 8, 11). Three models:
   (every dt/2) before the kernel runs and interpolated linearly in between;
 - :class:`EvasiveMotion` — not prescribed: a real underactuated vessel (eqs. (2)–(3), same
   model as the hunters) with its own PID autopilot that flees from the hunters at a
-  limited speed (:func:`evasive_rates`).
+  limited speed (:func:`evasive_rates`);
+- :class:`~usvhunt.invaders.cover.CoverMotion` — the evasive vessel drawn to the lee of
+  the nearest obstacle and kept out of the obstacles (:mod:`usvhunt.invaders.cover`).
 
 Each model packs itself into a flat parameter row; the matching compiled part evaluates it.
 Each is an :class:`~usvhunt.parts.InvaderMotion` part with the signature ``rates(t, p,
@@ -34,7 +36,7 @@ import numpy as np
 from pydantic import ConfigDict, Field
 
 from .._jit import part
-from ..control.autopilot import GAIN_PRESETS, PIDGains, pid_track
+from ..control.autopilot import pid_track
 from ..errors import (
     MAX_ANGLE,
     MAX_COORDINATE,
@@ -51,28 +53,8 @@ from ..errors import (
 from ..geometry.trig import sincos
 from ..hulls.paper import vessel_rates
 from ..parts import Choice, InvaderMotion, register
-
-TUNED_HEADING = GAIN_PRESETS["tuned"].heading
-Strategy = Literal["nearest", "gap"]
-
-
-@dataclass(frozen=True, kw_only=True)
-class PIDPair:
-    """Surge and heading PID gains of an evasive invader's own autopilot."""
-
-    __pydantic_config__ = ConfigDict(extra="forbid")
-
-    surge: PIDGains = field(default_factory=lambda: PIDGains(kp=12.0, ki=0.7))
-    heading: PIDGains = field(default_factory=lambda: TUNED_HEADING)
-
-    def __post_init__(self) -> None:
-        check_instance("surge", self.surge, PIDGains)
-        check_instance("heading", self.heading, PIDGains)
-
-    def as_row(self) -> list[float]:
-        """``[k_pu, k_iu, k_du, k_pψ, k_iψ, k_dψ]``."""
-        s, h = self.surge, self.heading
-        return [s.kp, s.ki, s.kd, h.kp, h.ki, h.kd]
+from .cover import COVER, CoverMotion
+from .flight import PIDPair, Strategy, _flee_direction
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -164,12 +146,6 @@ class EvasiveMotion:
         check_instance("gains", self.gains, PIDPair)
 
 
-VelocityModel = Annotated[
-    ConstantVelocity | SinusoidalVelocity | FunctionVelocity | EvasiveMotion,
-    Field(discriminator="kind"),
-]
-
-
 @dataclass(frozen=True, kw_only=True)
 class Invader:
     """The invader: initial position (x, y) in m, velocity model, optional fixed heading.
@@ -187,7 +163,10 @@ class Invader:
     def __post_init__(self) -> None:
         for name in ("x", "y"):
             set_checked(self, name, check_finite(name, getattr(self, name), MAX_COORDINATE, "m"))
-        models = (ConstantVelocity, SinusoidalVelocity, FunctionVelocity, EvasiveMotion, Choice)
+        models = (
+            ConstantVelocity, SinusoidalVelocity, FunctionVelocity, EvasiveMotion, CoverMotion,
+            Choice,
+        )  # fmt: skip
         check_instance("velocity", self.velocity, models)
         if isinstance(self.velocity, Choice) and self.velocity.kind != "invader":
             raise ConfigError(
@@ -243,7 +222,8 @@ def scaled_velocity(velocity: Any, speed: float, rate: float = 1.0) -> Any:
     """An invader velocity model with its speeds × ``speed`` and frequencies × ``rate``.
 
     Constant and sinusoidal velocities scale their velocities and amplitudes (and the
-    sinusoid's angular frequencies by ``rate``), an evasive invader its top speed; a
+    sinusoid's angular frequencies by ``rate``), an evasive or cover-seeking invader its
+    top speed; a
     velocity given as a function cannot be scaled (ConfigError). The benchmark's hull
     scales and the environments' per-episode invader speed both use it.
     """
@@ -254,7 +234,7 @@ def scaled_velocity(velocity: Any, speed: float, rate: float = 1.0) -> Any:
             velocity, vx=velocity.vx * speed, vy=velocity.vy * speed, ax=velocity.ax * speed,
             ay=velocity.ay * speed, wx=velocity.wx * rate, wy=velocity.wy * rate,
         )  # fmt: skip
-    if isinstance(velocity, EvasiveMotion):
+    if isinstance(velocity, EvasiveMotion | CoverMotion):
         return replace(velocity, max_speed=velocity.max_speed * speed)
     raise ConfigError(f"cannot scale the speeds of the invader motion {velocity!r}")
 
@@ -334,42 +314,6 @@ def _prescribed(vx, vy, ax, ay, heading, dp, out):
 
 
 @part
-def _flee_direction(p, hunters, strategy):
-    """The flight course [rad]; ``hunters`` (8, N) states (``hunters[0, j]`` = x_j)."""
-    xp, yp = p[0], p[1]
-    n = hunters.shape[1]
-    if strategy == 0.0:
-        fx = 0.0
-        fy = 0.0
-        for j in range(n):
-            dx = xp - hunters[0, j]
-            dy = yp - hunters[1, j]
-            d2 = dx * dx + dy * dy
-            w = 1.0 / (d2 * math.sqrt(d2))
-            fx += w * dx
-            fy += w * dy
-        return math.atan2(fy, fx)
-    theta = np.empty(n)
-    for j in range(n):
-        # Insertion sort as the bearings arrive: N is a handful, and numba's general
-        # sort (np.sort) would add two quicksort variants, 2.4 s, to the compile time.
-        a = math.atan2(hunters[1, j] - yp, hunters[0, j] - xp)
-        k = j
-        while k > 0 and theta[k - 1] > a:
-            theta[k] = theta[k - 1]
-            k -= 1
-        theta[k] = a
-    best = theta[0] + 2.0 * math.pi - theta[n - 1]
-    mid = theta[n - 1] + 0.5 * best
-    for j in range(n - 1):
-        gap = theta[j + 1] - theta[j]
-        if gap > best:
-            best = gap
-            mid = theta[j] + 0.5 * gap
-    return mid
-
-
-@part
 def evasive_rates(t, p, hunters, row, vessel, dp, out):
     """An underactuated invader fleeing at ``row[2]`` m/s (see :class:`EvasiveMotion`).
 
@@ -433,7 +377,11 @@ EVASIVE = register(
         description="an underactuated vessel fleeing the hunters",
     )
 )  # fmt: skip
+VelocityModel = Annotated[
+    ConstantVelocity | SinusoidalVelocity | FunctionVelocity | EvasiveMotion | CoverMotion,
+    Field(discriminator="kind"),
+]
 _MOTION_OF = {
     ConstantVelocity: HARMONIC, SinusoidalVelocity: HARMONIC, FunctionVelocity: SAMPLED,
-    EvasiveMotion: EVASIVE,
+    EvasiveMotion: EVASIVE, CoverMotion: COVER,
 }  # fmt: skip

@@ -35,8 +35,10 @@ added (an entry; a run that starts in contact counts its pairs at t = 0; one pai
 while another enters within the same step counts no entry).
 
 Limits: at most :data:`MAX_CIRCLES` circles and :data:`MAX_POLYGONS` polygons of at most
-:data:`MAX_VERTICES` vertices each (the environment row has a fixed width). The invader does
-not see the obstacles (its motion is its part's, :mod:`usvhunt.invaders.motion`).
+:data:`MAX_VERTICES` vertices each (the environment row has a fixed width). The invader sees
+the obstacles only if its motion reads the environment row: the ``"cover"`` invader
+(:mod:`usvhunt.invaders.cover`) seeks their lee and keeps out of them with :func:`avoid`;
+the other built-in motions pass through them (the metrics above are the hunters').
 """
 
 from __future__ import annotations
@@ -332,15 +334,19 @@ def _boxes(obstacles: Obstacles) -> list[tuple[float, float, float, float]]:
 
 
 def _check(obstacles: Obstacles, scenario) -> None:
-    """No hunter starts inside an obstacle."""
+    """No hunter starts inside an obstacle, nor an invader that keeps out of them."""
     if not obstacles.active:
         return
     boxes = _boxes(obstacles)
-    for i, h in enumerate(scenario.hunters):
+
+    def boxed(x: float, y: float) -> bool:
         # Only a start inside some bounding box asks the compiled distance: a scenario
         # built at import (the built-ins) then calls no compiled code, which would cost
         # every `import usvhunt` numba's first dispatch (about a second).
-        if not any(x0 <= h.x <= x1 and y0 <= h.y <= y1 for x0, y0, x1, y1 in boxes):
+        return any(x0 <= x <= x1 and y0 <= y <= y1 for x0, y0, x1, y1 in boxes)
+
+    for i, h in enumerate(scenario.hunters):
+        if not boxed(h.x, h.y):
             continue
         d = float(obstacles.signed_distance(h.x, h.y))
         if d < 0.0:
@@ -349,6 +355,18 @@ def _check(obstacles: Obstacles, scenario) -> None:
                 f"distance {d:.3g} m): move it out or move the obstacle",
                 field="obstacles",
             )
+    p = scenario.invader
+    if (
+        p.motion.environment > AT
+        and boxed(p.x, p.y)
+        and (d := float(obstacles.signed_distance(p.x, p.y))) < 0.0
+    ):
+        raise ConfigError(
+            f"the invader ({p.model!r}, which keeps out of the obstacles) starts inside one "
+            f"(x={p.x!r}, y={p.y!r}, signed distance {d:.3g} m): move it out or move the "
+            f"obstacle",
+            field="obstacles",
+        )
 
 
 def _metrics(obstacles: Obstacles, scenario, stats) -> dict:
