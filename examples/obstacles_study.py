@@ -22,7 +22,7 @@ from dataclasses import replace
 import numpy as np
 
 import usvhunt
-from usvhunt.geometry.ring import random_starts
+from usvhunt.geometry.ring import starts_clear_of
 from usvhunt.options.obstacles import Obstacles
 from usvhunt.parts import Choice
 
@@ -32,12 +32,10 @@ SEEDS = range(5)
 
 def _starts(base, seed: int):
     """Seeded random starts at least 1 m clear of every obstacle (redrawn until they are)."""
-    rng = np.random.default_rng(seed)
-    centre = (base.invader.x, base.invader.y)
-    while True:
-        starts = random_starts(base.n_hunters, rng, center=centre, r_min=4.0, r_max=10.0)
-        if base.obstacles.signed_distance(starts[:, 0], starts[:, 1]).min() > 1.0:
-            break
+    starts = starts_clear_of(
+        base.obstacles.signed_distance, 1.0, base.n_hunters, np.random.default_rng(seed),
+        center=(base.invader.x, base.invader.y), r_min=4.0, r_max=10.0,
+    )  # fmt: skip
     return tuple(
         replace(h, x=float(x), y=float(y), psi=float(psi))
         for h, (x, y, psi) in zip(base.hunters, starts, strict=True)

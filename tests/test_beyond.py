@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import usvhunt
 from usvhunt.control.autopilot import model_track
 from usvhunt.engine import KernelConfig
-from usvhunt.geometry.ring import assign_slots, even_slots, random_starts
+from usvhunt.geometry.ring import assign_slots, even_slots, random_starts, starts_clear_of
 from usvhunt.hulls.paper import VesselParams, vessel_rates
 from usvhunt.invaders.motion import EvasiveMotion, _flee_direction
 from usvhunt.options import ENV
@@ -53,6 +53,20 @@ def test_even_slots_and_random_starts():
     assert np.array_equal(s1, random_starts(7, np.random.default_rng(3)))
     r = np.hypot(s1[:, 0], s1[:, 1])
     assert np.all((r >= 4) & (r <= 15))
+
+
+def test_starts_clear_of_an_obstacle_keep_their_clearance_and_their_seed():
+    def disc(x, y):  # a disc of radius 6 m at (5, 0): most of the annulus is inside it
+        return np.hypot(x - 5.0, y) - 6.0
+
+    s1 = starts_clear_of(disc, 0.5, 4, np.random.default_rng(0), r_min=4.0, r_max=15.0)
+    assert s1.shape == (4, 3) and disc(s1[:, 0], s1[:, 1]).min() > 0.5
+    rng = np.random.default_rng(0)
+    assert np.array_equal(s1, starts_clear_of(disc, 0.5, 4, rng, r_min=4.0, r_max=15.0))
+    # the first draw of that seed is not clear: the function drew again
+    assert disc(*random_starts(4, np.random.default_rng(0))[:, :2].T).min() <= 0.5
+    with pytest.raises(usvhunt.ConfigError, match="no start 30 m clear of the obstacles in 5"):
+        starts_clear_of(disc, 30.0, 4, np.random.default_rng(1), tries=5)
 
 
 def test_ring_12_forms_an_even_ring(metrics):

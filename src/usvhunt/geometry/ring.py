@@ -9,6 +9,8 @@ assignment problem, solved exactly by scipy's ``linear_sum_assignment``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -95,3 +97,27 @@ def random_starts(
     theta = rng.uniform(-math.pi, math.pi, shape)
     psi = rng.uniform(-math.pi, math.pi, shape)
     return np.stack([cx + radius * np.cos(theta), cy + radius * np.sin(theta), psi], axis=-1)
+
+
+def starts_clear_of(
+    distance: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    clearance: float,
+    n: int,
+    rng: np.random.Generator,
+    *,
+    tries: int = 1000,
+    **annulus: Any,
+) -> np.ndarray:
+    """:func:`random_starts` (N, 3), drawn again until every hunter is ``clearance`` m clear.
+
+    ``distance(x, y)`` the signed distance [m] of the points to what must be kept clear of
+    (e.g. :meth:`usvhunt.options.obstacles.Obstacles.signed_distance`); ``annulus`` the
+    keywords of :func:`random_starts`. Each try draws a whole set from ``rng``, so a seed
+    gives the same starts; after ``tries`` sets none of which is clear, ConfigError.
+    """
+    clearance = check_finite("clearance", clearance)
+    for _ in range(check_integer("tries", tries, 1)):
+        starts = random_starts(n, rng, **annulus)
+        if np.min(distance(starts[:, 0], starts[:, 1])) > clearance:
+            return starts
+    raise ConfigError(f"no start {clearance:g} m clear of the obstacles in {tries} draws")

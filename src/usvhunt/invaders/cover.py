@@ -76,7 +76,6 @@ import numpy as np
 from pydantic import ConfigDict
 
 from .._jit import part
-from ..control.autopilot import pid_track
 from ..errors import (
     MAX_COORDINATE,
     MAX_SPEED,
@@ -89,7 +88,6 @@ from ..errors import (
 )
 from ..geometry.planar import wrap_angle
 from ..geometry.trig import sincos
-from ..hulls.paper import vessel_rates
 from ..options.obstacles import (
     _CIRCLE,
     _CIRCLES_AT,
@@ -102,7 +100,7 @@ from ..options.obstacles import (
     polygon_distance,
 )
 from ..parts import InvaderMotion, register
-from .flight import PIDPair, Strategy, _flee_direction
+from .flight import PIDPair, Strategy, _flee_direction, steered_rates
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -248,7 +246,7 @@ def cover_rates(t, p, hunters, row, vessel, dp, out, env):
     k_iψ, k_dψ, weight, standoff, reach]``; its first nine entries are the evasive
     invader's row. Its autopilot is the hunters' PID (:func:`pid_track`).
     """
-    psi, u, v, r = p[2], p[3], p[4], p[5]
+    psi = p[2]
     if env[AT] + env[AT + 1] == 0.0:  # no obstacle: the evasive invader's own course
         course, u_ref = _flee_direction(p, hunters, row[1]), row[2]
     else:
@@ -256,22 +254,7 @@ def cover_rates(t, p, hunters, row, vessel, dp, out, env):
         speed = math.hypot(vx, vy)
         course = math.atan2(vy, vx) if speed > 0.0 else psi
         u_ref = speed * max(0.0, math.cos(course - psi))
-    tau1, tau3, e_u, e_psi = pid_track(
-        psi, u, v, r, p[6], p[7], u_ref, 0.0, course, 0.0, row[3:9], vessel, False
-    )
-    dx, dy, dpsi, du, dv, dr = vessel_rates(psi, u, v, r, tau1, tau3, vessel)
-    dp[0], dp[1], dp[2], dp[3], dp[4], dp[5], dp[6], dp[7] = dx, dy, dpsi, du, dv, dr, e_u, e_psi
-    s, c = sincos(psi)
-    # d/dt R(ψ)(u, v) = R(ψ)(u̇ − r v, v̇ + r u)
-    bx = du - r * v
-    by = dv + r * u
-    out[0] = dx
-    out[1] = dy
-    out[2] = c * bx - s * by
-    out[3] = s * bx + c * by
-    out[4] = psi
-    out[5] = dx
-    out[6] = dy
+    steered_rates(p, course, u_ref, row, vessel, dp, out)
 
 
 #: The entries of the environment row the motion reads: through the obstacles' slice.

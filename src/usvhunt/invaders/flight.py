@@ -5,7 +5,8 @@ module registers no part of its own.
 
 :func:`_flee_direction` is the flight course of :class:`~usvhunt.invaders.motion.EvasiveMotion`
 (its docstring defines the two strategies); :class:`PIDPair` the surge and heading PID gains
-(eqs. (22)–(23)) of the invader's own autopilot.
+(eqs. (22)–(23)) of the invader's own autopilot; :func:`steered_rates` the rates of the
+invader's hull under that autopilot.
 """
 
 from __future__ import annotations
@@ -18,8 +19,10 @@ import numpy as np
 from pydantic import ConfigDict
 
 from .._jit import part
-from ..control.autopilot import GAIN_PRESETS, PIDGains
+from ..control.autopilot import GAIN_PRESETS, PIDGains, pid_track
 from ..errors import check_instance
+from ..geometry.trig import sincos
+from ..hulls.paper import vessel_rates
 
 TUNED_HEADING = GAIN_PRESETS["tuned"].heading
 Strategy = Literal["nearest", "gap"]
@@ -78,3 +81,30 @@ def _flee_direction(p, hunters, strategy):
             best = gap
             mid = theta[j] + 0.5 * gap
     return mid
+
+
+@part(inline=True)
+def steered_rates(p, course, u_ref, row, vessel, dp, out):
+    """The invader's hull steered by its own PID to ``course`` [rad] at surge ``u_ref`` [m/s].
+
+    ``p`` (8) the invader's state (x, y, ψ, u, v, r, z_u, z_ψ), ``row[3:9]`` its autopilot
+    gains, ``vessel`` its hull row. Writes the state rates into ``dp`` (8) and the signals
+    (ẋ, ẏ, ẍ, ÿ, ψ, ẋ, ẏ) into ``out`` (7).
+    """
+    psi, u, v, r = p[2], p[3], p[4], p[5]
+    tau1, tau3, e_u, e_psi = pid_track(
+        psi, u, v, r, p[6], p[7], u_ref, 0.0, course, 0.0, row[3:9], vessel, False
+    )
+    dx, dy, dpsi, du, dv, dr = vessel_rates(psi, u, v, r, tau1, tau3, vessel)
+    dp[0], dp[1], dp[2], dp[3], dp[4], dp[5], dp[6], dp[7] = dx, dy, dpsi, du, dv, dr, e_u, e_psi
+    s, c = sincos(psi)
+    # d/dt R(ψ)(u, v) = R(ψ)(u̇ − r v, v̇ + r u)
+    bx = du - r * v
+    by = dv + r * u
+    out[0] = dx
+    out[1] = dy
+    out[2] = c * bx - s * by
+    out[3] = s * bx + c * by
+    out[4] = psi
+    out[5] = dx
+    out[6] = dy

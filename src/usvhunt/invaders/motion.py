@@ -36,7 +36,6 @@ import numpy as np
 from pydantic import ConfigDict, Field
 
 from .._jit import part
-from ..control.autopilot import pid_track
 from ..errors import (
     MAX_ANGLE,
     MAX_COORDINATE,
@@ -51,10 +50,9 @@ from ..errors import (
     set_checked,
 )
 from ..geometry.trig import sincos
-from ..hulls.paper import vessel_rates
 from ..parts import Choice, InvaderMotion, register
 from .cover import COVER, CoverMotion
-from .flight import PIDPair, Strategy, _flee_direction
+from .flight import PIDPair, Strategy, _flee_direction, steered_rates
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -320,24 +318,8 @@ def evasive_rates(t, p, hunters, row, vessel, dp, out):
     ``row = [unused, strategy (0 nearest, 1 gap), max_speed, k_pu, k_iu, k_du, k_pψ,
     k_iψ, k_dψ]``. Its autopilot is the hunters' PID (:func:`pid_track`).
     """
-    psi, u, v, r = p[2], p[3], p[4], p[5]
     course = _flee_direction(p, hunters, row[1])
-    tau1, tau3, e_u, e_psi = pid_track(
-        psi, u, v, r, p[6], p[7], row[2], 0.0, course, 0.0, row[3:9], vessel, False
-    )
-    dx, dy, dpsi, du, dv, dr = vessel_rates(psi, u, v, r, tau1, tau3, vessel)
-    dp[0], dp[1], dp[2], dp[3], dp[4], dp[5], dp[6], dp[7] = dx, dy, dpsi, du, dv, dr, e_u, e_psi
-    s, c = sincos(psi)
-    # d/dt R(ψ)(u, v) = R(ψ)(u̇ − r v, v̇ + r u)
-    bx = du - r * v
-    by = dv + r * u
-    out[0] = dx
-    out[1] = dy
-    out[2] = c * bx - s * by
-    out[3] = s * bx + c * by
-    out[4] = psi
-    out[5] = dx
-    out[6] = dy
+    steered_rates(p, course, row[2], row, vessel, dp, out)
 
 
 def _pack_harmonic(vel, heading: float, dt: float, n_steps: int) -> np.ndarray:
