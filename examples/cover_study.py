@@ -24,24 +24,12 @@ from pathlib import Path
 import numpy as np
 
 import usvhunt
-from usvhunt.geometry.ring import starts_clear_of
+from obstacles_study import clear_starts  # the same starts as the obstacles study
 from usvhunt.invaders.motion import EvasiveMotion
 from usvhunt.parts import Choice
 
 LAWS = ("paper", "standoff", "fixed-time", "distributed")
 SEEDS = range(9)
-
-
-def _starts(base, seed: int):
-    """Seeded random starts at least 1 m clear of every obstacle (redrawn until they are)."""
-    starts = starts_clear_of(
-        base.obstacles.signed_distance, 1.0, base.n_hunters, np.random.default_rng(seed),
-        center=(base.invader.x, base.invader.y), r_min=4.0, r_max=10.0,
-    )  # fmt: skip
-    return tuple(
-        replace(h, x=float(x), y=float(y), psi=float(psi))
-        for h, (x, y, psi) in zip(base.hunters, starts, strict=True)
-    )
 
 
 def _invaders(base):
@@ -79,7 +67,7 @@ def main(argv: list[str]) -> None:
         for name, invader in invaders.items():
             rows = []
             for start in ("own", *SEEDS):
-                hunters = sc.hunters if start == "own" else _starts(base, start)
+                hunters = sc.hunters if start == "own" else clear_starts(base, start)
                 run = usvhunt.simulate(replace(sc, hunters=hunters, invader=invader))
                 m = run.metrics()
                 # the invader's least clearance over the record (every step point)

@@ -30,8 +30,11 @@ LAWS = ("paper", "standoff", "fixed-time", "distributed")
 SEEDS = range(5)
 
 
-def _starts(base, seed: int):
-    """Seeded random starts at least 1 m clear of every obstacle (redrawn until they are)."""
+def clear_starts(base, seed: int):
+    """Seeded random starts at least 1 m clear of every obstacle (redrawn until they are).
+
+    Also the starts of examples/cover_study.py.
+    """
     starts = starts_clear_of(
         base.obstacles.signed_distance, 1.0, base.n_hunters, np.random.default_rng(seed),
         center=(base.invader.x, base.invader.y), r_min=4.0, r_max=10.0,
@@ -81,7 +84,7 @@ def main() -> None:
         for case, option in (("ignored", Obstacles()), ("avoided", obstacles)):
             rows = []
             for start in ("own", *SEEDS):
-                hunters = sc.hunters if start == "own" else _starts(base, start)
+                hunters = sc.hunters if start == "own" else clear_starts(base, start)
                 run = usvhunt.simulate(replace(sc, hunters=hunters, obstacles=option))
                 rows.append(_line(law, case, f"{start}", run, obstacles))
             summary[law, case] = rows
