@@ -70,7 +70,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal, get_args
+from typing import Literal
 
 import numpy as np
 from pydantic import ConfigDict
@@ -78,11 +78,9 @@ from pydantic import ConfigDict
 from .._jit import part
 from ..errors import (
     MAX_COORDINATE,
-    MAX_SPEED,
     ConfigError,
     check_choice,
     check_finite,
-    check_instance,
     check_positive,
     set_checked,
 )
@@ -100,7 +98,7 @@ from ..options.obstacles import (
     polygon_distance,
 )
 from ..parts import InvaderMotion, register
-from .flight import PIDPair, Strategy, _flee_direction, steered_rates
+from .flight import PIDPair, Strategy, _flee_direction, check_flight, steered_rates
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -126,10 +124,7 @@ class CoverMotion:
 
     def __post_init__(self) -> None:
         check_choice("kind", self.kind, ("cover",))
-        check_choice("strategy", self.strategy, get_args(Strategy))
-        set_checked(
-            self, "max_speed", check_positive("max_speed", self.max_speed, MAX_SPEED, "m/s")
-        )
+        check_flight(self)
         weight = check_finite("weight", self.weight)
         if not 0.0 <= weight <= 1.0:
             raise ConfigError(f"weight must be within [0, 1], got {weight!r}", field="weight")
@@ -138,7 +133,6 @@ class CoverMotion:
             self, "standoff", check_positive("standoff", self.standoff, MAX_COORDINATE, "m")
         )
         set_checked(self, "reach", check_positive("reach", self.reach, MAX_COORDINATE, "m"))
-        check_instance("gains", self.gains, PIDPair)
 
 
 @part

@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 from pydantic import ConfigDict
 
 from .._jit import part
 from ..control.autopilot import GAIN_PRESETS, PIDGains, pid_track
-from ..errors import check_instance
+from ..errors import MAX_SPEED, check_choice, check_instance, check_positive, set_checked
 from ..geometry.trig import sincos
 from ..hulls.paper import vessel_rates
 
@@ -81,6 +81,18 @@ def _flee_direction(p, hunters, strategy):
             best = gap
             mid = theta[j] + 0.5 * gap
     return mid
+
+
+def check_flight(motion: Any) -> None:
+    """Check the flight fields of an evasive or cover-seeking invader, naming the field.
+
+    ``strategy``, ``max_speed`` [m/s] (kept as a float) and ``gains``.
+    """
+    check_choice("strategy", motion.strategy, get_args(Strategy))
+    set_checked(
+        motion, "max_speed", check_positive("max_speed", motion.max_speed, MAX_SPEED, "m/s")
+    )
+    check_instance("gains", motion.gains, PIDPair)
 
 
 @part(inline=True)

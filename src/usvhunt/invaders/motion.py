@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Annotated, Any, Literal, get_args
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import ConfigDict, Field
@@ -52,7 +52,7 @@ from ..errors import (
 from ..geometry.trig import sincos
 from ..parts import Choice, InvaderMotion, register
 from .cover import COVER, CoverMotion
-from .flight import PIDPair, Strategy, _flee_direction, steered_rates
+from .flight import PIDPair, Strategy, _flee_direction, check_flight, steered_rates
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -137,11 +137,7 @@ class EvasiveMotion:
 
     def __post_init__(self) -> None:
         check_choice("kind", self.kind, ("evasive",))
-        check_choice("strategy", self.strategy, get_args(Strategy))
-        set_checked(
-            self, "max_speed", check_positive("max_speed", self.max_speed, MAX_SPEED, "m/s")
-        )
-        check_instance("gains", self.gains, PIDPair)
+        check_flight(self)
 
 
 @dataclass(frozen=True, kw_only=True)
